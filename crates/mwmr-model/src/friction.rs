@@ -1,0 +1,252 @@
+//! Wheel-space dynamics with set-valued static friction, shared by the prediction model and the
+//! plant.
+//!
+//! The wheel equation (13)/(17) is `M q̈ = u + u_d − K q̇ − R_w F(q̇)` with `K = H R_w²` and
+//! `F_i = f_i sgn(q̇_i)`. Read literally, `sgn` makes a wheel at rest under a small torque
+//! chatter: any step moves it, friction pushes it back past zero, and so on. Coulomb friction
+//! is a set: `F_i = f_i sgn(q̇_i)` when the wheel turns and any `F_i ∈ [−f_i, f_i]` when it is
+//! at rest. Two consequences are implemented here.
+//!
+//! **Time-stepping (implicit friction impulse).** Over a step `h` the friction impulse is taken
+//! at the end-of-step velocity (Moreau's time-stepping). With the friction-free predictor
+//! `v* = q̇ + h M⁻¹(u + u_d − K q̇)` the new speeds solve
+//!
+//! `M (v⁺ − v*) = −p`,  `p_i ∈ h f_i R_w Sgn(v⁺_i)`,
+//!
+//! which is the optimality condition of the strictly convex problem
+//! `v⁺ = argmin ½‖v − v*‖²_M + Σ_i c_i |v_i|`, `c_i = h f_i R_w`. So the step is unique, it never
+//! adds energy (the impulse is dissipative by construction), a wheel whose holding impulse
+//! fits inside the friction cone stops exactly at zero and stays there (stiction), and friction
+//! alone never carries a wheel through zero within a step (no chatter).
+//!
+//! **Coupling.** Friction acts per wheel, but `M` couples the wheels through the body: the
+//! torque that holds wheel `i` at rest depends on what the other wheels do. A per-wheel test
+//! "`|u_i| ≤ f R_w` ⇒ held" is therefore wrong in general; the problem above is solved for all
+//! four wheels together. It is solved exactly: first the guess "every wheel keeps the sign of
+//! `v*`" (one 4×4 product, the common case when the robot moves), otherwise the Karush–Kuhn–
+//! Tucker conditions are checked for the sign patterns (each wheel resting, turning forward or
+//! backward: at most 3⁴ = 81 patterns, each a product with a precomputed inverse of a principal
+//! block of `M`), with coordinate descent as a last resort against round-off.
+//!
+//! **Continuous time.** The same problem with `h → 0` gives the accelerations at a state where
+//! some wheels are exactly at rest: `q̈ = argmin ½‖a − a*‖²_M + Σ_{q̇_i = 0} f_i R_w |a_i|`, with
+//! `a*` the acceleration when the resting wheels feel no friction. This is what
+//! [`WheelDynamics::accelerations`] (and so the plant's Runge–Kutta stages) uses.
+
+use nalgebra::{Matrix4, Vector4};
+
+use crate::error::ModelError;
+
+/// `M`, its inverse, the inverses of all principal blocks, damping and friction of the wheels.
+#[derive(Clone, Debug)]
+pub(crate) struct WheelDynamics {
+    /// Mass matrix `M` (kg·m²), symmetric positive definite.
+    pub mass: Matrix4<f64>,
+    /// `M⁻¹`.
+    pub mass_inv: Matrix4<f64>,
+    /// For each set `A` of wheels (bit `i` set when wheel `i` is in `A`): `M_AA⁻¹` embedded in
+    /// a 4×4 matrix with zero rows and columns outside `A`. `block_inv[15] = M⁻¹`.
+    block_inv: [Matrix4<f64>; 16],
+    /// Viscous term `K = H R_w²` (N·m·s/rad).
+    pub damping: Matrix4<f64>,
+    /// Friction torque `f_i R_w` of each wheel (N·m), ≥ 0.
+    pub friction: Vector4<f64>,
+}
+
+fn mask_diag(mask: usize) -> Vector4<f64> {
+    Vector4::from_fn(|i, _| if mask & (1 << i) != 0 { 1.0 } else { 0.0 })
+}
+
+impl WheelDynamics {
+    /// # Errors
+    /// [`ModelError::NotPositiveDefinite`] if `mass` has no Cholesky factor.
+    pub fn new(
+        mass: Matrix4<f64>,
+        damping: Matrix4<f64>,
+        friction: Vector4<f64>,
+        name: &'static str,
+    ) -> Result<Self, ModelError> {
+        let not_spd = ModelError::NotPositiveDefinite { matrix: name };
+        let mass_inv = mass.cholesky().ok_or(not_spd.clone())?.inverse();
+        let mut block_inv = [Matrix4::zeros(); 16];
+        for (mask, slot) in block_inv.iter_mut().enumerate() {
+            // P M P + (I − P) is block-diagonal [M_AA, I]; its inverse is [M_AA⁻¹, I].
+            let p = Matrix4::from_diagonal(&mask_diag(mask));
+            let reduced = p * mass * p + (Matrix4::identity() - p);
+            let inv = reduced.cholesky().ok_or(not_spd.clone())?.inverse();
+            *slot = p * inv * p;
+        }
+        Ok(Self {
+            mass,
+            mass_inv,
+            block_inv,
+            damping,
+            friction,
+        })
+    }
+
+    /// Wheel accelerations under the drive torque `u + u_d`, with the friction of resting
+    /// wheels (`q̇_i == 0` exactly) chosen from its set (see the module doc).
+    #[inline]
+    pub fn accelerations(&self, q_dot: &Vector4<f64>, drive: &Vector4<f64>) -> Vector4<f64> {
+        let mut g = drive - self.damping * q_dot;
+        let mut weights = Vector4::zeros();
+        let mut resting = false;
+        for i in 0..4 {
+            let v = q_dot[i];
+            if v > 0.0 {
+                g[i] -= self.friction[i];
+            } else if v < 0.0 {
+                g[i] += self.friction[i];
+            } else {
+                // zero (or NaN, which then propagates as NaN through the solve)
+                weights[i] = self.friction[i];
+                resting = true;
+            }
+        }
+        let a_star = self.mass_inv * g;
+        if !resting {
+            return a_star;
+        }
+        // M a* = g
+        self.project(&a_star, &g, &weights)
+    }
+
+    /// Wheel speeds after a step `h` under the drive torque `u + u_d` held constant: explicit in
+    /// the drive and viscous terms, implicit in the friction impulse (see the module doc).
+    #[inline]
+    pub fn velocity_step(
+        &self,
+        q_dot: &Vector4<f64>,
+        drive: &Vector4<f64>,
+        h: f64,
+    ) -> Vector4<f64> {
+        let g = drive - self.damping * q_dot;
+        let v_star = q_dot + self.mass_inv * g * h;
+        let r = self.mass * q_dot + g * h; // = M v*
+        self.project(&v_star, &r, &(self.friction * h))
+    }
+
+    /// `argmin_x ½‖x − x*‖²_M + Σ c_i |x_i|`, given `x*` and `r = M x*`; `c ≥ 0`.
+    fn project(&self, x_star: &Vector4<f64>, r: &Vector4<f64>, c: &Vector4<f64>) -> Vector4<f64> {
+        // Fast path: every wheel with friction keeps the sign of x*.
+        let mut s = Vector4::zeros();
+        let mut signs_known = true;
+        for i in 0..4 {
+            if c[i] > 0.0 {
+                if x_star[i] > 0.0 {
+                    s[i] = 1.0;
+                } else if x_star[i] < 0.0 {
+                    s[i] = -1.0;
+                } else {
+                    signs_known = false;
+                }
+            }
+        }
+        if signs_known {
+            let x = x_star - self.mass_inv * c.component_mul(&s);
+            if (0..4).all(|i| c[i] <= 0.0 || x[i] * s[i] > 0.0) {
+                return x;
+            }
+        }
+        self.project_slow(x_star, r, c)
+    }
+
+    #[cold]
+    fn project_slow(
+        &self,
+        x_star: &Vector4<f64>,
+        r: &Vector4<f64>,
+        c: &Vector4<f64>,
+    ) -> Vector4<f64> {
+        let tol = 1e-10 * (r.amax() + c.amax()) + f64::MIN_POSITIVE;
+        // First guess: the diagonal soft threshold (exact when M is diagonal).
+        let mut digits = [0u8; 4];
+        for i in 0..4 {
+            if c[i] > 0.0 && r[i].abs() > c[i] {
+                digits[i] = if r[i] > 0.0 { 1 } else { 2 };
+            }
+        }
+        if let Some(x) = self.try_pattern(&digits, r, c, tol) {
+            return x;
+        }
+        for code in 0..81u32 {
+            let mut k = code;
+            let mut skip = false;
+            for (i, d) in digits.iter_mut().enumerate() {
+                *d = (k % 3) as u8;
+                k /= 3;
+                // wheels without friction are always free: only digit 0 stands for them
+                skip |= c[i] <= 0.0 && *d != 0;
+            }
+            if skip {
+                continue;
+            }
+            if let Some(x) = self.try_pattern(&digits, r, c, tol) {
+                return x;
+            }
+        }
+        self.coordinate_descent(x_star, r, c)
+    }
+
+    /// Pattern digit per wheel: 0 = at rest (or free when `c_i = 0`), 1 = forward, 2 = backward.
+    fn try_pattern(
+        &self,
+        digits: &[u8; 4],
+        r: &Vector4<f64>,
+        c: &Vector4<f64>,
+        tol: f64,
+    ) -> Option<Vector4<f64>> {
+        let mut mask = 0usize;
+        let mut s = Vector4::zeros();
+        for i in 0..4 {
+            match digits[i] {
+                1 => s[i] = 1.0,
+                2 => s[i] = -1.0,
+                _ => {}
+            }
+            if digits[i] != 0 || c[i] <= 0.0 {
+                mask |= 1 << i;
+            }
+        }
+        let mut x = self.block_inv[mask] * (r - c.component_mul(&s));
+        let p = r - self.mass * x;
+        let x_tol = 1e-10 * x.amax();
+        for i in 0..4 {
+            if mask & (1 << i) != 0 {
+                if c[i] > 0.0 {
+                    let signed = x[i] * s[i];
+                    if signed < -x_tol || signed.is_nan() {
+                        return None;
+                    }
+                    if signed < 0.0 {
+                        x[i] = 0.0; // round-off at a degenerate point
+                    }
+                }
+            } else if p[i].abs() > c[i] + tol || p[i].is_nan() {
+                return None;
+            }
+        }
+        Some(x)
+    }
+
+    /// Exact coordinate minimisation (soft threshold per wheel); converges for SPD `M`.
+    fn coordinate_descent(
+        &self,
+        x_star: &Vector4<f64>,
+        r: &Vector4<f64>,
+        c: &Vector4<f64>,
+    ) -> Vector4<f64> {
+        let mut x = *x_star;
+        for _ in 0..1000 {
+            for i in 0..4 {
+                let mii = self.mass[(i, i)];
+                let grad = (self.mass.row(i) * x)[0] - r[i];
+                let z = x[i] - grad / mii;
+                let t = c[i] / mii;
+                x[i] = z.signum() * (z.abs() - t).max(0.0);
+            }
+        }
+        x
+    }
+}
