@@ -1,0 +1,189 @@
+//! Throughput and the optimiser's own overhead.
+//!
+//! `cargo bench -p mwmr-pso --bench pso` (add `-- --quick` for a fast pass).
+//!
+//! Two objectives on 28-D: Rastrigin, and a synthetic objective calibrated at start-up to take
+//! ≈ 200 ns (a dependent floating-point chain over `x`, the per-evaluation cost the DMPC agent
+//! expects). For each budget (50 × 5, 50 × 100) and mode (serial; parallel on rayon's pool)
+//! the report first prints
+//!
+//! `overhead = total solve time − evaluations × measured objective time` (serial), or
+//! `total − evaluations × objective time / threads` (parallel, against ideal scaling),
+//!
+//! per particle update and as a fraction of the objective's time, then criterion measures the
+//! solves with throughput in evaluations per second.
+
+use std::hint::black_box;
+use std::time::{Duration, Instant};
+
+use criterion::{BenchmarkId, Criterion, Throughput};
+use pso::test_functions::rastrigin;
+use pso::{GbestUpdate, Objective, Pso, PsoOptions};
+
+const D: usize = 28;
+
+/// ≈ 200 ns of work that the compiler cannot elide or vectorise away.
+struct Synthetic {
+    rounds: usize,
+}
+
+impl Objective for Synthetic {
+    fn cost(&self, x: &[f64]) -> f64 {
+        let mut acc = 0.0;
+        for _ in 0..black_box(self.rounds) {
+            for &v in x {
+                acc = (acc + v) * 0.999_999_9;
+            }
+        }
+        acc * acc
+    }
+}
+
+/// Mean time of one `objective` call over rows spread through the box.
+fn objective_time<O: Objective + ?Sized>(objective: &O, points: &[f64]) -> Duration {
+    let calls_per_pass = points.len() / D;
+    let mut best = Duration::MAX;
+    for _ in 0..20 {
+        let start = Instant::now();
+        for _ in 0..200 {
+            for row in points.chunks_exact(D) {
+                black_box(objective.cost(black_box(row)));
+            }
+        }
+        best = best.min(start.elapsed() / (200 * calls_per_pass) as u32);
+    }
+    best
+}
+
+fn calibrate(points: &[f64]) -> Synthetic {
+    let mut s = Synthetic { rounds: 1 };
+    let t1 = objective_time(&s, points).as_secs_f64();
+    s.rounds = ((200e-9 / t1).round() as usize).max(1);
+    s
+}
+
+fn options(iterations: usize, parallel: bool, update: GbestUpdate) -> PsoOptions {
+    PsoOptions {
+        iterations,
+        parallel,
+        gbest_update: update,
+        ..PsoOptions::default()
+    }
+}
+
+/// Median wall time of one solve.
+fn solve_time<O: Objective + ?Sized>(pso: &mut Pso, objective: &O) -> Duration {
+    let reps = (20_000 / (pso.options().particles * pso.options().iterations)).max(5);
+    let mut samples: Vec<Duration> = (0..31)
+        .map(|s| {
+            let start = Instant::now();
+            for seed in 0..reps {
+                black_box(pso.minimize(objective, &[], (s * reps + seed) as u64).ok());
+            }
+            start.elapsed() / reps as u32
+        })
+        .collect();
+    samples.sort();
+    samples[samples.len() / 2]
+}
+
+fn overhead_report(objectives: &[(&str, &dyn Objective)], points: &[f64]) {
+    let threads = rayon::current_num_threads();
+    println!("\n## Optimiser overhead, 28-D, rayon threads = {threads}\n");
+    println!(
+        "| objective | t_obj (ns) | budget | mode | solve (µs) | evals/s | overhead/update (ns) | overhead / t_obj |"
+    );
+    println!("|---|---|---|---|---|---|---|---|");
+    for (name, objective) in objectives {
+        let t_obj = objective_time(*objective, points).as_secs_f64();
+        for iterations in [5, 100] {
+            for (mode, parallel, update) in [
+                ("serial, synchronous", false, GbestUpdate::Synchronous),
+                ("serial, sequential", false, GbestUpdate::Sequential),
+                ("parallel, synchronous", true, GbestUpdate::Synchronous),
+            ] {
+                let mut pso = Pso::new(
+                    &[-5.12; D],
+                    &[5.12; D],
+                    options(iterations, parallel, update),
+                )
+                .expect("valid options");
+                let t = solve_time(&mut pso, *objective).as_secs_f64();
+                let evals = (pso.options().particles * iterations) as f64;
+                let ideal = if parallel {
+                    evals * t_obj / threads as f64
+                } else {
+                    evals * t_obj
+                };
+                let overhead = (t - ideal) / evals;
+                println!(
+                    "| {name} | {:.0} | 50 × {iterations} | {mode} | {:.1} | {:.2e} | {:.1} | {:.1} % |",
+                    t_obj * 1e9,
+                    t * 1e6,
+                    evals / t,
+                    overhead * 1e9,
+                    100.0 * overhead / t_obj,
+                );
+            }
+        }
+    }
+    println!();
+}
+
+fn bench_solves(c: &mut Criterion, objectives: &[(&str, &dyn Objective)]) {
+    for (name, objective) in objectives {
+        let mut group = c.benchmark_group(format!("solve_28d_{name}"));
+        for iterations in [5, 100] {
+            group.throughput(Throughput::Elements(50 * iterations as u64));
+            for (mode, parallel) in [("serial", false), ("parallel", true)] {
+                let mut pso = Pso::new(
+                    &[-5.12; D],
+                    &[5.12; D],
+                    options(iterations, parallel, GbestUpdate::Synchronous),
+                )
+                .expect("valid options");
+                let mut seed = 0;
+                group.bench_function(BenchmarkId::new(mode, format!("50x{iterations}")), |b| {
+                    b.iter(|| {
+                        seed += 1;
+                        black_box(
+                            pso.minimize(*objective, &[], seed)
+                                .map(|s| s.best_cost)
+                                .ok(),
+                        )
+                    });
+                });
+            }
+        }
+        group.finish();
+    }
+}
+
+fn main() {
+    // Points spread through the box so the objective timing sees realistic inputs.
+    let mut pso = Pso::new(
+        &[-5.12; D],
+        &[5.12; D],
+        options(1, false, GbestUpdate::Synchronous),
+    )
+    .expect("valid options");
+    let mut points = Vec::new();
+    let mut record = |x: &[f64]| {
+        points.extend_from_slice(x);
+        0.0
+    };
+    // The batch path hands out the whole initial swarm at once.
+    let mut grab = |p: &[f64], _d: usize, c: &mut [f64]| {
+        record(p);
+        c.fill(0.0);
+    };
+    let _ = pso.minimize_batch(&mut grab, &[], 99);
+    let synthetic = calibrate(&points);
+    let objectives: [(&str, &dyn Objective); 2] =
+        [("rastrigin", &rastrigin), ("synthetic_200ns", &synthetic)];
+    overhead_report(&objectives, &points);
+
+    let mut c = Criterion::default().configure_from_args();
+    bench_solves(&mut c, &objectives);
+    c.final_summary();
+}

@@ -1,0 +1,91 @@
+//! Mean best cost over seeds for Sequential vs Synchronous `Gbest` updates (and, with
+//! `--vmax a,b,c`, several velocity limits) on the 28-D test problems.
+//!
+//! `cargo run --release -p mwmr-pso --example quality -- [--seeds 50] [--vmax 0.5]`
+
+use pso::test_functions::{Shifted, rastrigin, rosenbrock, sphere};
+use pso::{GbestUpdate, Objective, Pso, PsoOptions};
+
+const D: usize = 28;
+
+fn shift(amplitude: f64) -> Vec<f64> {
+    (0..D)
+        .map(|j| amplitude * (1.3 * j as f64 + 0.7).sin())
+        .collect()
+}
+
+fn main() -> Result<(), pso::PsoError> {
+    let args: Vec<String> = std::env::args().collect();
+    let arg = |name: &str| {
+        args.iter()
+            .position(|a| a == name)
+            .map(|i| args[i + 1].clone())
+    };
+    let seeds: u64 = arg("--seeds").map_or(50, |s| s.parse().expect("--seeds N"));
+    let vmaxes: Vec<f64> = arg("--vmax").map_or(vec![PsoOptions::default().velocity_limit], |s| {
+        s.split(',')
+            .map(|v| v.parse().expect("--vmax a,b"))
+            .collect()
+    });
+    type Problem = (&'static str, Box<dyn Objective>, f64);
+    let problems: Vec<Problem> = vec![
+        ("sphere", Box::new(sphere), 5.12),
+        (
+            "sphere_shifted",
+            Box::new(Shifted {
+                f: sphere,
+                shift: shift(1.5),
+            }),
+            5.12,
+        ),
+        ("rosenbrock", Box::new(rosenbrock), 2.048),
+        (
+            "rosenbrock_shifted",
+            Box::new(Shifted {
+                f: rosenbrock,
+                shift: shift(0.5),
+            }),
+            2.048,
+        ),
+        ("rastrigin", Box::new(rastrigin), 5.12),
+        (
+            "rastrigin_shifted",
+            Box::new(Shifted {
+                f: rastrigin,
+                shift: shift(1.5),
+            }),
+            5.12,
+        ),
+    ];
+    println!("| function | particles × iterations | v_max | sequential mean | synchronous mean |");
+    println!("|---|---|---|---|---|");
+    for (name, f, half) in &problems {
+        for iterations in [5, 100] {
+            for &velocity_limit in &vmaxes {
+                let mut means = [0.0; 2];
+                for (k, update) in [GbestUpdate::Sequential, GbestUpdate::Synchronous]
+                    .into_iter()
+                    .enumerate()
+                {
+                    let options = PsoOptions {
+                        iterations,
+                        velocity_limit,
+                        gbest_update: update,
+                        ..PsoOptions::default()
+                    };
+                    let mut pso = Pso::new(&[-half; D], &[*half; D], options)?;
+                    let mut sum = 0.0;
+                    for seed in 0..seeds {
+                        sum += pso.minimize(f.as_ref(), &[], seed)?.best_cost;
+                    }
+                    means[k] = sum / seeds as f64;
+                }
+                println!(
+                    "| {name} | 50 × {iterations} | {velocity_limit} | {:.4e} | {:.4e} |",
+                    means[0], means[1]
+                );
+            }
+        }
+    }
+    Ok(())
+}

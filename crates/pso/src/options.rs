@@ -1,0 +1,162 @@
+//! The swarm's settings: the paper's values by default, validated before use.
+
+use serde::{Deserialize, Serialize};
+
+use crate::PsoError;
+
+/// When the global best `Gbest` is refreshed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GbestUpdate {
+    /// Once per round, after every particle has been evaluated (classic global-best PSO).
+    /// Evaluations within a round are independent, so they can run in parallel.
+    Synchronous,
+    /// Algorithm 2 as printed: `Gbest` is refreshed inside the particle loop (line 19), right
+    /// after each evaluation, and the particle then moves towards it (lines 20–21). Later
+    /// particles of the same round see the improvement at once; evaluations are serial.
+    Sequential,
+}
+
+/// Settings of a [`Pso`](crate::Pso) swarm.
+///
+/// `Default` gives the paper's values (§4: `M_pop = 50`, `Nc_max = 5`, `w_max = 0.9`,
+/// `w_min = 0.4`, `c1 = c2 = 2`) plus this crate's choices where the paper is silent.
+/// Deserialising fills missing fields from `Default` and rejects unknown ones, so a TOML
+/// file need only name what differs from the paper.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PsoOptions {
+    /// Population size `M_pop`. Default `50`. Must be ≥ 1.
+    pub particles: usize,
+    /// `Nc_max`: the number of evaluation rounds. Round 1 evaluates the initial swarm; each
+    /// later round moves every particle by (34)–(38) and evaluates it again, so a solve makes
+    /// exactly `particles × iterations` objective evaluations and `iterations − 1` moves
+    /// (the move after the last round would never be evaluated and is skipped).
+    /// This is how pyswarms counts `iters` too. Default `5`. Must be ≥ 1.
+    pub iterations: usize,
+    /// Inertia weight of the first move, `w_max` in (36). Default `0.9`. Finite, ≥ 0, ≥ `w_min`.
+    pub w_max: f64,
+    /// Inertia weight of the last move, `w_min` in (36). Default `0.4`. Finite, ≥ 0.
+    pub w_min: f64,
+    /// Cognitive factor `c1` of (34). Default `2.0`. Finite, ≥ 0.
+    pub c1: f64,
+    /// Social factor `c2` of (34). Default `2.0`. Finite, ≥ 0.
+    pub c2: f64,
+    /// `v_max` of (37) as a fraction of each dimension's range: `v_max,j = velocity_limit ×
+    /// (upper_j − lower_j)`, `v_min,j = −v_max,j`; initial velocities are uniform in
+    /// `[v_min,j, v_max,j]`. The paper gives no value. Default `0.1`: best or within a few
+    /// per cent of best among 0.03–1.0 at the paper's 50 × 5 budget on the 28-D test problems,
+    /// and better than larger values at 50 × 100 (example `quality`, `docs/benchmarks.md`).
+    /// Finite, > 0.
+    pub velocity_limit: f64,
+    /// When `Gbest` is refreshed. Default [`GbestUpdate::Synchronous`]: at the paper's 50 × 5
+    /// budget it reached a lower mean best cost than Algorithm 2's in-loop update
+    /// ([`GbestUpdate::Sequential`]) on all six 28-D test problems (example `quality`,
+    /// `docs/benchmarks.md`), it does not depend on particle order, and it can run in parallel.
+    pub gbest_update: GbestUpdate,
+    /// Evaluate the swarm on rayon's current thread pool. Default `false`: the DMPC layer
+    /// parallelises across agents, one swarm per thread. Requires
+    /// [`GbestUpdate::Synchronous`]: Sequential evaluations depend on each other, and
+    /// [`validate`](Self::validate) rejects the pair rather than silently running serially.
+    /// Results are bit-identical with or without it, on any number of threads.
+    /// Ignored by [`Pso::minimize_batch`](crate::Pso::minimize_batch), where the batch
+    /// objective decides how to evaluate.
+    pub parallel: bool,
+}
+
+impl Default for PsoOptions {
+    fn default() -> Self {
+        Self {
+            particles: 50,
+            iterations: 5,
+            w_max: 0.9,
+            w_min: 0.4,
+            c1: 2.0,
+            c2: 2.0,
+            velocity_limit: 0.1,
+            gbest_update: GbestUpdate::Synchronous,
+            parallel: false,
+        }
+    }
+}
+
+fn non_negative(field: &'static str, value: f64) -> Result<(), PsoError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(PsoError::InvalidOption {
+            field,
+            expected: "a finite number >= 0",
+            found: value.to_string(),
+        })
+    }
+}
+
+impl PsoOptions {
+    /// Checks every field and the relations between them.
+    ///
+    /// # Errors
+    /// [`PsoError::InvalidOption`] naming the first offending field: `particles` or
+    /// `iterations` zero; `w_max`, `w_min`, `c1`, `c2` negative or not finite; `w_min > w_max`;
+    /// `velocity_limit` not finite or ≤ 0; `parallel` with [`GbestUpdate::Sequential`].
+    pub fn validate(&self) -> Result<(), PsoError> {
+        if self.particles == 0 {
+            return Err(PsoError::InvalidOption {
+                field: "particles",
+                expected: "at least 1",
+                found: "0".into(),
+            });
+        }
+        if self.iterations == 0 {
+            return Err(PsoError::InvalidOption {
+                field: "iterations",
+                expected: "at least 1",
+                found: "0".into(),
+            });
+        }
+        non_negative("w_max", self.w_max)?;
+        non_negative("w_min", self.w_min)?;
+        non_negative("c1", self.c1)?;
+        non_negative("c2", self.c2)?;
+        if self.w_min > self.w_max {
+            return Err(PsoError::InvalidOption {
+                field: "w_min",
+                expected: "w_min <= w_max",
+                found: format!("w_min = {} > w_max = {}", self.w_min, self.w_max),
+            });
+        }
+        if !(self.velocity_limit.is_finite() && self.velocity_limit > 0.0) {
+            return Err(PsoError::InvalidOption {
+                field: "velocity_limit",
+                expected: "a finite number > 0 (fraction of each dimension's range)",
+                found: self.velocity_limit.to_string(),
+            });
+        }
+        if self.parallel && self.gbest_update == GbestUpdate::Sequential {
+            return Err(PsoError::InvalidOption {
+                field: "parallel",
+                expected: "false when gbest_update = sequential (each evaluation depends on \
+                           the Gbest left by the previous one); use gbest_update = synchronous",
+                found: "true".into(),
+            });
+        }
+        Ok(())
+    }
+
+    /// Inertia weight of the move made after evaluation round `nc` (`1 ≤ nc < iterations`).
+    ///
+    /// Eq. (36), `w = (w_max − w_min)(Nc_max − nc)/Nc_max + w_min`, indexed over the moves that
+    /// are actually evaluated: with `K = iterations − 1` moves, move `nc` uses
+    /// `w = w_max − (w_max − w_min)(nc − 1)/(K − 1)`, so the first move uses exactly `w_max` and
+    /// the last exactly `w_min` (with a single move, `w_max`). Read literally with
+    /// `nc = 1 … Nc_max − 1`, (36) would never reach either end (0.8 … 0.5 for the paper's values).
+    #[must_use]
+    pub fn inertia(&self, nc: usize) -> f64 {
+        let moves = self.iterations.saturating_sub(1);
+        if moves <= 1 {
+            return self.w_max;
+        }
+        let t = (nc.saturating_sub(1)) as f64 / (moves - 1) as f64;
+        self.w_max - (self.w_max - self.w_min) * t
+    }
+}

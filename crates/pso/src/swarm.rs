@@ -1,0 +1,563 @@
+//! The swarm workspace [`Pso`] and Algorithm 2 itself.
+//!
+//! Layout: every per-particle quantity is one contiguous row-major `Vec<f64>` of
+//! `particles × dim` (positions, velocities, personal bests), plus one `Vec` of per-particle
+//! scalars each. All of it, the per-particle random streams and the [`Solution`] are allocated
+//! in [`Pso::new`] and reused by every solve; a solve allocates nothing.
+
+use rayon::prelude::*;
+
+use crate::objective::sanitize;
+use crate::options::{GbestUpdate, PsoOptions};
+use crate::rng::{Stream, particle_stream, uniform_pair};
+use crate::{BatchObjective, Objective, PsoError};
+
+/// Why a solve stopped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Status {
+    /// All `iterations` rounds ran and at least one evaluation was finite.
+    MaxIterations,
+    /// All `iterations` rounds ran but every evaluation was NaN or ±∞: `best_cost` is `+∞` and
+    /// `best_position` is the first particle's initial position (a point of the box, nothing more).
+    NoFiniteCost,
+}
+
+/// The result of a solve, owned by the [`Pso`] workspace and overwritten by the next solve.
+#[derive(Clone, Debug)]
+pub struct Solution {
+    /// `Gbest(Nc_max)`: the best point evaluated, inside the bounds.
+    pub best_position: Vec<f64>,
+    /// Its cost (after [sanitising](crate::objective::sanitize): `+∞` if no cost was finite).
+    pub best_cost: f64,
+    /// Objective evaluations made: always `particles × iterations`.
+    pub evaluations: usize,
+    /// `J(Gbest)` after each evaluation round; `iterations` entries, never increasing.
+    pub history: Vec<f64>,
+    /// Why the solve stopped.
+    pub status: Status,
+}
+
+/// Box bounds and the per-dimension velocity limit derived from them.
+#[derive(Debug)]
+struct Bounds {
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    vmax: Vec<f64>,
+}
+
+impl Bounds {
+    fn new(lower: &[f64], upper: &[f64], velocity_limit: f64) -> Result<Self, PsoError> {
+        check_bounds(lower, upper)?;
+        let vmax = lower
+            .iter()
+            .zip(upper)
+            .map(|(l, u)| velocity_limit * (u - l))
+            .collect();
+        Ok(Self {
+            lower: lower.to_vec(),
+            upper: upper.to_vec(),
+            vmax,
+        })
+    }
+}
+
+fn check_bounds(lower: &[f64], upper: &[f64]) -> Result<(), PsoError> {
+    if lower.is_empty() && upper.is_empty() {
+        return Err(PsoError::EmptyBounds);
+    }
+    if upper.len() != lower.len() {
+        return Err(PsoError::BoundsLength {
+            field: "upper",
+            expected: lower.len(),
+            found: upper.len(),
+        });
+    }
+    for (index, (&l, &u)) in lower.iter().zip(upper).enumerate() {
+        if !l.is_finite() {
+            return Err(PsoError::NonFiniteBound {
+                field: "lower",
+                index,
+                value: l,
+            });
+        }
+        if !u.is_finite() {
+            return Err(PsoError::NonFiniteBound {
+                field: "upper",
+                index,
+                value: u,
+            });
+        }
+        if l > u || !(u - l).is_finite() {
+            return Err(PsoError::InvertedBounds {
+                index,
+                lower: l,
+                upper: u,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// The scalars of one move, (34) with `w` from (36).
+#[derive(Clone, Copy)]
+struct MoveCoefficients {
+    w: f64,
+    c1: f64,
+    c2: f64,
+}
+
+/// Moves one particle: velocity (34) clamped by (37), then position (35) clamped by (38).
+/// `r1`, `r2` are drawn per dimension from the particle's own stream.
+#[inline]
+#[allow(clippy::too_many_arguments)] // a hot kernel over parallel slices; a struct would only rename them
+fn move_particle(
+    x: &mut [f64],
+    v: &mut [f64],
+    pbest: &[f64],
+    gbest: &[f64],
+    bounds: &Bounds,
+    k: MoveCoefficients,
+    stream: &mut Stream,
+) {
+    let n = x.len();
+    let (v, pbest, gbest) = (&mut v[..n], &pbest[..n], &gbest[..n]);
+    let (lower, upper, vmax) = (&bounds.lower[..n], &bounds.upper[..n], &bounds.vmax[..n]);
+    for j in 0..n {
+        let (r1, r2) = uniform_pair(stream);
+        let xj = x[j];
+        let vj = k.w * v[j] + k.c1 * r1 * (pbest[j] - xj) + k.c2 * r2 * (gbest[j] - xj);
+        let vj = vj.max(-vmax[j]).min(vmax[j]);
+        v[j] = vj;
+        x[j] = (xj + vj).max(lower[j]).min(upper[j]);
+    }
+}
+
+/// Personal-best update of Algorithm 2 lines 5–8 / 15–18 (`first`: round 1 sets it outright,
+/// so a stale best from a previous solve can never survive, even when every cost is `+∞`).
+#[inline]
+fn update_pbest(x: &[f64], cost: f64, pbest: &mut [f64], pbest_cost: &mut f64, first: bool) {
+    if first || cost < *pbest_cost {
+        pbest.copy_from_slice(x);
+        *pbest_cost = cost;
+    }
+}
+
+/// The swarm's workspace: allocated once in [`new`](Self::new), reused by every solve; no
+/// allocation per iteration or per solve.
+///
+/// Memory: `3 × particles × dim + 3 × dim + 2 × particles` `f64`s, `particles` 32-byte random
+/// streams and `iterations` history entries — about 35 KiB for the paper's 50 particles in 28-D.
+#[derive(Debug)]
+pub struct Pso {
+    options: PsoOptions,
+    dim: usize,
+    bounds: Bounds,
+    /// Positions `x_i`, row-major `particles × dim`.
+    x: Vec<f64>,
+    /// Velocities `v_i`, same layout.
+    v: Vec<f64>,
+    /// Personal bests `Pbest_i`, same layout.
+    pbest: Vec<f64>,
+    /// `J(Pbest_i)`.
+    pbest_cost: Vec<f64>,
+    /// Costs of the current positions (scratch for the batch path).
+    cost: Vec<f64>,
+    /// `Gbest` (kept apart from `pbest` so moves can read it while rows are written).
+    gbest: Vec<f64>,
+    gbest_cost: f64,
+    streams: Vec<Stream>,
+    solution: Solution,
+}
+
+impl Pso {
+    /// A workspace for the box `lower ≤ x ≤ upper` (one entry per dimension).
+    ///
+    /// # Errors
+    /// Invalid `options` (see [`PsoOptions::validate`]), empty bounds, bounds of different
+    /// lengths, non-finite bounds, or `lower[j] > upper[j]`.
+    pub fn new(lower: &[f64], upper: &[f64], options: PsoOptions) -> Result<Self, PsoError> {
+        options.validate()?;
+        let bounds = Bounds::new(lower, upper, options.velocity_limit)?;
+        let dim = lower.len();
+        let n = options.particles;
+        Ok(Self {
+            dim,
+            bounds,
+            x: vec![0.0; n * dim],
+            v: vec![0.0; n * dim],
+            pbest: vec![0.0; n * dim],
+            pbest_cost: vec![f64::INFINITY; n],
+            cost: vec![f64::INFINITY; n],
+            gbest: vec![0.0; dim],
+            gbest_cost: f64::INFINITY,
+            streams: (0..n).map(|i| particle_stream(0, i)).collect(),
+            solution: Solution {
+                best_position: vec![0.0; dim],
+                best_cost: f64::INFINITY,
+                evaluations: 0,
+                history: Vec::with_capacity(options.iterations),
+                status: Status::MaxIterations,
+            },
+            options,
+        })
+    }
+
+    /// The problem's dimension `D`.
+    #[must_use]
+    pub fn dim(&self) -> usize {
+        self.dim
+    }
+
+    /// The options the workspace was built with.
+    #[must_use]
+    pub fn options(&self) -> &PsoOptions {
+        &self.options
+    }
+
+    /// The current lower bounds.
+    #[must_use]
+    pub fn lower(&self) -> &[f64] {
+        &self.bounds.lower
+    }
+
+    /// The current upper bounds.
+    #[must_use]
+    pub fn upper(&self) -> &[f64] {
+        &self.bounds.upper
+    }
+
+    /// The last solve's result (meaningless before the first solve).
+    #[must_use]
+    pub fn solution(&self) -> &Solution {
+        &self.solution
+    }
+
+    /// Replaces the box (same dimension), e.g. when a controller's input limits change.
+    /// Does not allocate.
+    ///
+    /// # Errors
+    /// Bounds of a length other than [`dim`](Self::dim), non-finite, or `lower[j] > upper[j]`;
+    /// the workspace is unchanged on error.
+    pub fn set_bounds(&mut self, lower: &[f64], upper: &[f64]) -> Result<(), PsoError> {
+        if lower.len() != self.dim {
+            return Err(PsoError::BoundsLength {
+                field: "lower",
+                expected: self.dim,
+                found: lower.len(),
+            });
+        }
+        check_bounds(lower, upper)?;
+        let b = &mut self.bounds;
+        b.lower.copy_from_slice(lower);
+        b.upper.copy_from_slice(upper);
+        for ((vm, l), u) in b.vmax.iter_mut().zip(lower).zip(upper) {
+            *vm = self.options.velocity_limit * (u - l);
+        }
+        Ok(())
+    }
+
+    /// Replaces the options, reallocating only if `particles` or `iterations` grow.
+    ///
+    /// # Errors
+    /// Invalid options (see [`PsoOptions::validate`]); the workspace is unchanged on error.
+    pub fn set_options(&mut self, options: PsoOptions) -> Result<(), PsoError> {
+        options.validate()?;
+        let (n, d) = (options.particles, self.dim);
+        self.x.resize(n * d, 0.0);
+        self.v.resize(n * d, 0.0);
+        self.pbest.resize(n * d, 0.0);
+        self.pbest_cost.resize(n, f64::INFINITY);
+        self.cost.resize(n, f64::INFINITY);
+        self.streams.resize_with(n, || particle_stream(0, 0));
+        let h = &mut self.solution.history;
+        h.reserve(options.iterations.saturating_sub(h.len()));
+        for ((vm, l), u) in self
+            .bounds
+            .vmax
+            .iter_mut()
+            .zip(&self.bounds.lower)
+            .zip(&self.bounds.upper)
+        {
+            *vm = options.velocity_limit * (u - l);
+        }
+        self.options = options;
+        Ok(())
+    }
+
+    /// Minimises `objective` over the box: Algorithm 2 with (34)–(38).
+    ///
+    /// `warm_starts`: zero or more initial candidates, each of length [`dim`](Self::dim) and
+    /// clamped into the box; they replace the first particles (with zero initial velocity),
+    /// the rest are drawn uniformly in the box. A warm start is evaluated in round 1, so the
+    /// result is never worse than the best of them. `seed` fixes all of the solve's
+    /// randomness: the same inputs and seed give the bit-identical [`Solution`] whatever the
+    /// thread count or the `parallel` switch.
+    ///
+    /// ```
+    /// use pso::{Pso, PsoOptions};
+    /// let sphere = |x: &[f64]| x.iter().map(|v| (v - 1.0) * (v - 1.0)).sum::<f64>();
+    /// let options = PsoOptions { iterations: 60, ..PsoOptions::default() };
+    /// let mut pso = Pso::new(&[-5.0; 4], &[5.0; 4], options)?;
+    /// let solution = pso.minimize(&sphere, &[], 42)?;
+    /// assert!(solution.best_cost < 1e-3);
+    /// assert_eq!(solution.evaluations, 50 * 60);
+    /// # Ok::<(), pso::PsoError>(())
+    /// ```
+    ///
+    /// # Errors
+    /// A warm start of the wrong length or containing NaN, or more warm starts than particles.
+    pub fn minimize<O: Objective + ?Sized>(
+        &mut self,
+        objective: &O,
+        warm_starts: &[&[f64]],
+        seed: u64,
+    ) -> Result<&Solution, PsoError> {
+        self.initialise(warm_starts, seed)?;
+        match (self.options.gbest_update, self.options.parallel) {
+            (GbestUpdate::Synchronous, true) => self.run_synchronous_parallel(objective),
+            (GbestUpdate::Synchronous, false) => {
+                self.run_synchronous(&mut PointEval(objective));
+            }
+            (GbestUpdate::Sequential, _) => self.run_sequential(&mut PointEval(objective)),
+        }
+        Ok(self.finish())
+    }
+
+    /// As [`minimize`](Self::minimize), with an objective that evaluates many points per call
+    /// (see [`BatchObjective`] for the shapes it receives). `options.parallel` is ignored.
+    /// Gives the same result as `minimize` for the same cost function and seed.
+    ///
+    /// # Errors
+    /// As [`minimize`](Self::minimize).
+    pub fn minimize_batch<B: BatchObjective + ?Sized>(
+        &mut self,
+        objective: &mut B,
+        warm_starts: &[&[f64]],
+        seed: u64,
+    ) -> Result<&Solution, PsoError> {
+        self.initialise(warm_starts, seed)?;
+        let mut eval = BatchEval(objective);
+        match self.options.gbest_update {
+            GbestUpdate::Synchronous => self.run_synchronous(&mut eval),
+            GbestUpdate::Sequential => self.run_sequential(&mut eval),
+        }
+        Ok(self.finish())
+    }
+
+    /// Algorithm 2 line 2: seeds the streams, draws positions in the box and velocities in
+    /// `[−v_max, v_max]`, places the warm starts. Checks the warm starts before touching state.
+    fn initialise(&mut self, warm_starts: &[&[f64]], seed: u64) -> Result<(), PsoError> {
+        let (n, d) = (self.options.particles, self.dim);
+        if warm_starts.len() > n {
+            return Err(PsoError::TooManyWarmStarts {
+                expected: n,
+                found: warm_starts.len(),
+            });
+        }
+        for (index, w) in warm_starts.iter().enumerate() {
+            if w.len() != d {
+                return Err(PsoError::WarmStartLength {
+                    index,
+                    expected: d,
+                    found: w.len(),
+                });
+            }
+            if let Some(component) = w.iter().position(|c| c.is_nan()) {
+                return Err(PsoError::WarmStartNaN { index, component });
+            }
+        }
+        let b = &self.bounds;
+        let rows = self.x.chunks_exact_mut(d).zip(self.v.chunks_exact_mut(d));
+        for (i, ((x, v), stream)) in rows.zip(&mut self.streams).enumerate() {
+            *stream = particle_stream(seed, i);
+            if let Some(w) = warm_starts.get(i) {
+                for j in 0..d {
+                    x[j] = w[j].max(b.lower[j]).min(b.upper[j]);
+                }
+                v.fill(0.0);
+            } else {
+                for j in 0..d {
+                    let (a, c) = uniform_pair(stream);
+                    // min(): l + (u − l)·a can round up past u.
+                    x[j] = (b.lower[j] + (b.upper[j] - b.lower[j]) * a).min(b.upper[j]);
+                    v[j] = b.vmax[j] * (2.0 * c - 1.0);
+                }
+            }
+        }
+        self.gbest_cost = f64::INFINITY;
+        self.solution.history.clear();
+        Ok(())
+    }
+
+    /// Algorithm 2 line 10 / 19 for a whole round: `Gbest` from the personal bests (the lowest
+    /// index wins ties, so the choice does not depend on evaluation order). In round 1 it is
+    /// set outright, to particle 0 if every cost is `+∞`.
+    fn update_gbest_from_all(&mut self, first: bool) {
+        let mut best = first.then_some(0);
+        let mut best_cost = if first {
+            self.pbest_cost[0]
+        } else {
+            self.gbest_cost
+        };
+        for (i, &c) in self.pbest_cost.iter().enumerate() {
+            if c < best_cost {
+                best_cost = c;
+                best = Some(i);
+            }
+        }
+        if let Some(i) = best {
+            let d = self.dim;
+            self.gbest.copy_from_slice(&self.pbest[i * d..(i + 1) * d]);
+            self.gbest_cost = best_cost;
+        }
+    }
+
+    fn coefficients(&self, nc: usize) -> MoveCoefficients {
+        MoveCoefficients {
+            w: self.options.inertia(nc),
+            c1: self.options.c1,
+            c2: self.options.c2,
+        }
+    }
+
+    /// Moves every particle towards the current `Gbest` (the move after round `nc`).
+    fn move_all(&mut self, nc: usize) {
+        let (k, d) = (self.coefficients(nc), self.dim);
+        let rows = self.x.chunks_exact_mut(d).zip(self.v.chunks_exact_mut(d));
+        for ((x, v), (p, s)) in rows.zip(self.pbest.chunks_exact(d).zip(&mut self.streams)) {
+            move_particle(x, v, p, &self.gbest, &self.bounds, k, s);
+        }
+    }
+
+    /// Evaluates every particle and updates the personal bests.
+    fn evaluate_all<E: Evaluate>(&mut self, eval: &mut E, first: bool) {
+        let d = self.dim;
+        eval.all(&self.x, d, &mut self.cost);
+        let rows = self.x.chunks_exact(d).zip(self.pbest.chunks_exact_mut(d));
+        for ((x, p), (c, pc)) in rows.zip(self.cost.iter_mut().zip(&mut self.pbest_cost)) {
+            *c = sanitize(*c);
+            update_pbest(x, *c, p, pc, first);
+        }
+    }
+
+    /// Synchronous `Gbest`: evaluate the round, then refresh `Gbest`, then move everyone.
+    fn run_synchronous<E: Evaluate>(&mut self, eval: &mut E) {
+        for nc in 1..=self.options.iterations {
+            if nc > 1 {
+                self.move_all(nc - 1);
+            }
+            self.evaluate_all(eval, nc == 1);
+            self.update_gbest_from_all(nc == 1);
+            self.solution.history.push(self.gbest_cost);
+        }
+    }
+
+    /// The same rounds as [`run_synchronous`](Self::run_synchronous), with each particle's move,
+    /// evaluation and personal-best update fused into one task on rayon's current pool. Every
+    /// task touches only its own rows and stream, and reads the `Gbest` of the previous round,
+    /// so the result is bit-identical to the serial path.
+    fn run_synchronous_parallel<O: Objective + ?Sized>(&mut self, objective: &O) {
+        let d = self.dim;
+        for nc in 1..=self.options.iterations {
+            let k = (nc > 1).then(|| self.coefficients(nc - 1));
+            let (gbest, bounds) = (&self.gbest, &self.bounds);
+            (
+                self.x.par_chunks_exact_mut(d),
+                self.v.par_chunks_exact_mut(d),
+                self.pbest.par_chunks_exact_mut(d),
+                self.pbest_cost.par_iter_mut(),
+                self.streams.par_iter_mut(),
+            )
+                .into_par_iter()
+                .for_each(|(x, v, p, pc, s)| {
+                    if let Some(k) = k {
+                        move_particle(x, v, p, gbest, bounds, k, s);
+                    }
+                    let c = sanitize(objective.cost(x));
+                    update_pbest(x, c, p, pc, nc == 1);
+                });
+            self.update_gbest_from_all(nc == 1);
+            self.solution.history.push(self.gbest_cost);
+        }
+    }
+
+    /// Algorithm 2 as printed. Round 1 (lines 3–10): evaluate all, then `Gbest(1)`; every
+    /// particle then makes its first move towards `Gbest(1)` (the pseudo-code omits this move,
+    /// which would leave round 2 re-evaluating round 1's points). Rounds `nc ≥ 2`
+    /// (lines 13–30): per particle, evaluate, update `Pbest_i`, update `Gbest` at once, then
+    /// move by (34)–(38) — skipped in the last round, whose moves would never be evaluated.
+    fn run_sequential<E: Evaluate>(&mut self, eval: &mut E) {
+        let (n, d, iterations) = (self.options.particles, self.dim, self.options.iterations);
+        self.evaluate_all(eval, true);
+        self.update_gbest_from_all(true);
+        self.solution.history.push(self.gbest_cost);
+        if iterations > 1 {
+            self.move_all(1);
+        }
+        for nc in 2..=iterations {
+            let k = self.coefficients(nc);
+            for i in 0..n {
+                let rows = i * d..(i + 1) * d;
+                let c = sanitize(eval.one(&self.x[rows.clone()]));
+                let (x, p) = (&mut self.x[rows.clone()], &mut self.pbest[rows]);
+                update_pbest(x, c, p, &mut self.pbest_cost[i], false);
+                if c < self.gbest_cost {
+                    self.gbest.copy_from_slice(x);
+                    self.gbest_cost = c;
+                }
+                if nc < iterations {
+                    let v = &mut self.v[i * d..(i + 1) * d];
+                    move_particle(x, v, p, &self.gbest, &self.bounds, k, &mut self.streams[i]);
+                }
+            }
+            self.solution.history.push(self.gbest_cost);
+        }
+    }
+
+    fn finish(&mut self) -> &Solution {
+        let s = &mut self.solution;
+        s.best_position.copy_from_slice(&self.gbest);
+        s.best_cost = self.gbest_cost;
+        s.evaluations = self.options.particles * self.options.iterations;
+        s.status = if self.gbest_cost.is_finite() {
+            Status::MaxIterations
+        } else {
+            Status::NoFiniteCost
+        };
+        &self.solution
+    }
+}
+
+/// How the serial paths evaluate points: one at a time or a block of rows.
+trait Evaluate {
+    fn all(&mut self, x: &[f64], dim: usize, costs: &mut [f64]);
+    fn one(&mut self, x: &[f64]) -> f64;
+}
+
+struct PointEval<'a, O: ?Sized>(&'a O);
+
+impl<O: Objective + ?Sized> Evaluate for PointEval<'_, O> {
+    #[inline]
+    fn all(&mut self, x: &[f64], dim: usize, costs: &mut [f64]) {
+        for (row, c) in x.chunks_exact(dim).zip(costs) {
+            *c = self.0.cost(row);
+        }
+    }
+    #[inline]
+    fn one(&mut self, x: &[f64]) -> f64 {
+        self.0.cost(x)
+    }
+}
+
+struct BatchEval<'a, B: ?Sized>(&'a mut B);
+
+impl<B: BatchObjective + ?Sized> Evaluate for BatchEval<'_, B> {
+    fn all(&mut self, x: &[f64], dim: usize, costs: &mut [f64]) {
+        self.0.cost_batch(x, dim, costs);
+    }
+    fn one(&mut self, x: &[f64]) -> f64 {
+        let mut c = [f64::INFINITY];
+        self.0.cost_batch(x, x.len(), &mut c);
+        c[0]
+    }
+}

@@ -1,0 +1,159 @@
+//! The optimiser reaches stated tolerances on 28-D test problems with known optima (0), each
+//! also shifted so the optimum is away from the origin, for every one of 20 seeds.
+//!
+//! Budgets and tolerances are the paper's parameters (c1 = c2 = 2, w 0.9 → 0.4, defaults
+//! otherwise) with the round count given per problem. Tolerances are set with a margin over
+//! the worst of the 20 seeds measured when the test was written (see each row); they are
+//! what this PSO honestly achieves, not textbook figures. Rastrigin's is loose: a 28-D
+//! Rastrigin has ~10^28 local minima and PSO with these parameters settles in one of them.
+
+use pso::test_functions::{Shifted, rastrigin, rosenbrock, sphere};
+use pso::{Objective, Pso, PsoOptions};
+
+const D: usize = 28;
+const SEEDS: u64 = 20;
+
+fn shift(amplitude: f64) -> Vec<f64> {
+    (0..D)
+        .map(|j| amplitude * (1.3 * j as f64 + 0.7).sin())
+        .collect()
+}
+
+/// Solves for every seed; returns the worst best cost and the worst distance to `optimum`.
+fn worst<O: Objective + ?Sized>(
+    f: &O,
+    half: f64,
+    iterations: usize,
+    optimum: &[f64],
+) -> (f64, f64) {
+    let options = PsoOptions {
+        iterations,
+        ..PsoOptions::default()
+    };
+    let mut pso = Pso::new(&[-half; D], &[half; D], options).expect("valid");
+    let (mut cost, mut dist) = (0.0_f64, 0.0_f64);
+    for seed in 0..SEEDS {
+        let s = pso.minimize(f, &[], seed).expect("solve");
+        let d = s
+            .best_position
+            .iter()
+            .zip(optimum)
+            .map(|(x, o)| (x - o).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        cost = cost.max(s.best_cost);
+        dist = dist.max(d);
+    }
+    (cost, dist)
+}
+
+fn check<O: Objective + ?Sized>(
+    name: &str,
+    f: &O,
+    half: f64,
+    iterations: usize,
+    optimum: &[f64],
+    cost_tol: f64,
+    dist_tol: f64,
+) {
+    let (cost, dist) = worst(f, half, iterations, optimum);
+    println!("{name}: 50 × {iterations}: worst cost {cost:.3e}, worst distance {dist:.3e}");
+    assert!(
+        cost <= cost_tol,
+        "{name}: worst best cost {cost} > {cost_tol}"
+    );
+    assert!(
+        dist <= dist_tol,
+        "{name}: worst distance to optimum {dist} > {dist_tol}"
+    );
+}
+
+#[test]
+fn sphere_28d() {
+    // measured worst: 3.2e-2, distance 0.18
+    check("sphere", &sphere, 5.12, 200, &[0.0; D], 0.1, 0.5);
+}
+
+#[test]
+fn sphere_28d_shifted() {
+    // measured worst: 4.3e-2, distance 0.21
+    let s = shift(1.5);
+    check(
+        "sphere shifted",
+        &Shifted {
+            f: sphere,
+            shift: s.clone(),
+        },
+        5.12,
+        200,
+        &s,
+        0.1,
+        0.5,
+    );
+}
+
+#[test]
+fn rosenbrock_28d() {
+    // measured worst: 27.5 (from ~1e4 at random points): the swarm reaches the curved valley
+    // and crawls along it; the distance to (1, …, 1) is not asserted for that reason.
+    check(
+        "rosenbrock",
+        &rosenbrock,
+        2.048,
+        200,
+        &[1.0; D],
+        40.0,
+        f64::INFINITY,
+    );
+}
+
+#[test]
+fn rosenbrock_28d_shifted() {
+    // measured worst: 27.7
+    let s = shift(0.5);
+    let optimum: Vec<f64> = s.iter().map(|v| v + 1.0).collect();
+    check(
+        "rosenbrock shifted",
+        &Shifted {
+            f: rosenbrock,
+            shift: s,
+        },
+        2.048,
+        200,
+        &optimum,
+        40.0,
+        f64::INFINITY,
+    );
+}
+
+#[test]
+fn rastrigin_28d() {
+    // measured worst: 63.4 (best of the random initial swarm: ~350)
+    check(
+        "rastrigin",
+        &rastrigin,
+        5.12,
+        200,
+        &[0.0; D],
+        100.0,
+        f64::INFINITY,
+    );
+}
+
+#[test]
+fn rastrigin_28d_shifted() {
+    // measured worst: 77.7
+    let s = shift(1.5);
+    check(
+        "rastrigin shifted",
+        &Shifted {
+            f: rastrigin,
+            shift: s.clone(),
+        },
+        5.12,
+        200,
+        &s,
+        100.0,
+        f64::INFINITY,
+    );
+}

@@ -1,0 +1,112 @@
+//! Results must be bitwise identical for any rayon pool size, with or without the `parallel`
+//! switch, through either entry point, and across reuse of one workspace.
+
+use pso::test_functions::rastrigin;
+use pso::{GbestUpdate, Pso, PsoOptions};
+
+const D: usize = 28;
+
+fn options(parallel: bool, update: GbestUpdate) -> PsoOptions {
+    PsoOptions {
+        iterations: 20,
+        parallel,
+        gbest_update: update,
+        ..PsoOptions::default()
+    }
+}
+
+/// Every bit of a solve: position, cost and history.
+fn fingerprint(pso: &mut Pso, seed: u64) -> Vec<u64> {
+    let s = pso.minimize(&rastrigin, &[], seed).expect("solve");
+    let mut bits: Vec<u64> = s.best_position.iter().map(|v| v.to_bits()).collect();
+    bits.push(s.best_cost.to_bits());
+    bits.extend(s.history.iter().map(|v| v.to_bits()));
+    bits
+}
+
+fn in_pool(threads: usize, options: PsoOptions, seed: u64) -> Vec<u64> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("pool");
+    pool.install(|| {
+        let mut pso = Pso::new(&[-5.12; D], &[5.12; D], options).expect("valid");
+        fingerprint(&mut pso, seed)
+    })
+}
+
+#[test]
+fn parallel_solve_is_bit_identical_on_1_and_4_threads() {
+    for seed in [0, 1, 0xDEAD_BEEF] {
+        let one = in_pool(1, options(true, GbestUpdate::Synchronous), seed);
+        let four = in_pool(4, options(true, GbestUpdate::Synchronous), seed);
+        assert_eq!(one, four, "seed {seed}");
+    }
+}
+
+#[test]
+fn parallel_switch_does_not_change_the_result() {
+    let serial = in_pool(4, options(false, GbestUpdate::Synchronous), 3);
+    let parallel = in_pool(4, options(true, GbestUpdate::Synchronous), 3);
+    assert_eq!(serial, parallel);
+}
+
+#[test]
+fn sequential_is_bit_identical_on_1_and_4_threads() {
+    let one = in_pool(1, options(false, GbestUpdate::Sequential), 5);
+    let four = in_pool(4, options(false, GbestUpdate::Sequential), 5);
+    assert_eq!(one, four);
+}
+
+#[test]
+fn batch_entry_point_matches_the_pointwise_one() {
+    for update in [GbestUpdate::Synchronous, GbestUpdate::Sequential] {
+        let mut pso = Pso::new(&[-5.12; D], &[5.12; D], options(false, update)).expect("valid");
+        let point = fingerprint(&mut pso, 11);
+        let mut batch = |x: &[f64], d: usize, c: &mut [f64]| {
+            for (row, c) in x.chunks_exact(d).zip(c) {
+                *c = rastrigin(row);
+            }
+        };
+        let s = pso.minimize_batch(&mut batch, &[], 11).expect("solve");
+        let mut bits: Vec<u64> = s.best_position.iter().map(|v| v.to_bits()).collect();
+        bits.push(s.best_cost.to_bits());
+        bits.extend(s.history.iter().map(|v| v.to_bits()));
+        assert_eq!(point, bits, "{update:?}");
+    }
+}
+
+#[test]
+fn reused_workspace_gives_the_same_result_as_a_fresh_one() {
+    let mut reused = Pso::new(
+        &[-5.12; D],
+        &[5.12; D],
+        options(false, GbestUpdate::Synchronous),
+    )
+    .expect("valid");
+    let first = fingerprint(&mut reused, 21);
+    let _ = fingerprint(&mut reused, 22);
+    // A solve whose every cost is +∞ must not leave stale bests behind either.
+    let _ = reused
+        .minimize(&|_: &[f64]| f64::NAN, &[], 23)
+        .expect("solve");
+    assert_eq!(first, fingerprint(&mut reused, 21));
+    let mut fresh = Pso::new(
+        &[-5.12; D],
+        &[5.12; D],
+        options(false, GbestUpdate::Synchronous),
+    )
+    .expect("valid");
+    assert_eq!(first, fingerprint(&mut fresh, 21));
+}
+
+#[test]
+fn different_seeds_give_different_solves() {
+    let mut pso = Pso::new(
+        &[-5.12; D],
+        &[5.12; D],
+        options(false, GbestUpdate::Synchronous),
+    )
+    .expect("valid");
+    assert_ne!(fingerprint(&mut pso, 1), fingerprint(&mut pso, 2));
+}
