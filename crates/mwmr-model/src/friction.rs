@@ -250,3 +250,60 @@ impl WheelDynamics {
         x
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+    use rand_xoshiro::Xoshiro256PlusPlus;
+
+    fn objective(
+        w: &WheelDynamics,
+        x: &Vector4<f64>,
+        x_star: &Vector4<f64>,
+        c: &Vector4<f64>,
+    ) -> f64 {
+        let d = x - x_star;
+        0.5 * (d.transpose() * w.mass * d)[0] + c.dot(&x.abs())
+    }
+
+    /// The pattern search returns the minimiser: no worse than long coordinate descent and
+    /// satisfying the optimality conditions, on random SPD matrices and inputs near zero.
+    #[test]
+    fn projection_is_the_convex_minimiser() {
+        let mut rng = Xoshiro256PlusPlus::seed_from_u64(5);
+        for _ in 0..2000 {
+            let a = Matrix4::from_fn(|_, _| rng.random_range(-1.0..1.0));
+            let mass = a * a.transpose() + Matrix4::identity() * 0.05;
+            let w = WheelDynamics::new(mass, Matrix4::zeros(), Vector4::zeros(), "m").unwrap();
+            let x_star = Vector4::from_fn(|_, _| rng.random_range(-1.0..1.0));
+            let c = Vector4::from_fn(|_, _| {
+                if rng.random_range(0.0..1.0) < 0.2 {
+                    0.0
+                } else {
+                    rng.random_range(0.0..0.5)
+                }
+            });
+            let r = mass * x_star;
+            let x = w.project(&x_star, &r, &c);
+            let cd = w.coordinate_descent(&x_star, &r, &c);
+            let (fx, fcd) = (
+                objective(&w, &x, &x_star, &c),
+                objective(&w, &cd, &x_star, &c),
+            );
+            assert!(fx <= fcd + 1e-9 * (1.0 + fcd.abs()), "{fx} vs {fcd}");
+            // KKT: p = M(x* − x) lies in c ∘ Sgn(x)
+            let p = mass * (x_star - x);
+            for i in 0..4 {
+                if x[i] != 0.0 {
+                    assert!(
+                        (p[i] - c[i] * x[i].signum()).abs() < 1e-8,
+                        "{i}: {p} {x} {c}"
+                    );
+                } else {
+                    assert!(p[i].abs() <= c[i] + 1e-8);
+                }
+            }
+        }
+    }
+}

@@ -9,7 +9,8 @@
 //! **Integration.** [`Plant::step`] covers one sampling period `t_s` with `substeps` classical
 //! Runge–Kutta (RK4) steps under a zero-order-hold torque (saturated first). RK4 is fourth
 //! order where the friction signs do not change. When a wheel's speed changes sign within a
-//! sub-step (static friction is discontinuous there), the sub-step is redone with the implicit
+//! sub-step, in the final value or in any Runge–Kutta stage (static friction is discontinuous
+//! there), the sub-step is redone with the implicit
 //! friction impulse of the friction module (first order, exact stiction, no chatter), so that a
 //! wheel that friction can stop stops exactly at zero and stays there. Wheels exactly at rest
 //! get their static friction from its set in every RK4 stage.
@@ -210,18 +211,23 @@ impl Plant {
             pose: s.pose + d.pose * h,
             wheel_speeds: s.wheel_speeds + d.wheel_speeds * h,
         };
+        // A sign change of a wheel in any stage means the friction discontinuity lies inside
+        // the sub-step, where RK4 averages the two signs and loses both order and stiction.
+        let flips = |s: &State| (0..4).any(|i| state.wheel_speeds[i] * s.wheel_speeds[i] < 0.0);
         let k1 = self.derivative(state, &u, t);
-        let k2 = self.derivative(&add(state, &k1, 0.5 * dt), &u, t + 0.5 * dt);
-        let k3 = self.derivative(&add(state, &k2, 0.5 * dt), &u, t + 0.5 * dt);
-        let k4 = self.derivative(&add(state, &k3, dt), &u, t + dt);
+        let s2 = add(state, &k1, 0.5 * dt);
+        let k2 = self.derivative(&s2, &u, t + 0.5 * dt);
+        let s3 = add(state, &k2, 0.5 * dt);
+        let k3 = self.derivative(&s3, &u, t + 0.5 * dt);
+        let s4 = add(state, &k3, dt);
+        let k4 = self.derivative(&s4, &u, t + dt);
         let next = State {
             pose: state.pose + (k1.pose + (k2.pose + k3.pose) * 2.0 + k4.pose) * (dt / 6.0),
             wheel_speeds: state.wheel_speeds
                 + (k1.wheel_speeds + (k2.wheel_speeds + k3.wheel_speeds) * 2.0 + k4.wheel_speeds)
                     * (dt / 6.0),
         };
-        let crossed = (0..4).any(|i| state.wheel_speeds[i] * next.wheel_speeds[i] < 0.0);
-        if !crossed {
+        if !(flips(&s2) || flips(&s3) || flips(&s4) || flips(&next)) {
             return next;
         }
         // Friction event inside the sub-step: implicit friction impulse, trapezoidal pose.

@@ -1,0 +1,53 @@
+//! One prediction step (the PSO-DMPC inner loop evaluates it `N_p` times per particle) and one
+//! plant step (10 RK4 sub-steps with disturbance), from a moving state.
+
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use mwmr_model::{
+    Integrator, Plant, PlantSettings, Pose, RobotModel, RobotParams, State, Torque, WheelSpeeds,
+};
+
+fn bench(c: &mut Criterion) {
+    let model = RobotModel::new(RobotParams::default()).expect("Table 1 is valid");
+    let plant =
+        Plant::new(model.clone(), &PlantSettings::default(), 1).expect("defaults are valid");
+    let s = State::new(
+        Pose::new(1.0, 2.0, 0.3),
+        WheelSpeeds::new(4.0, 6.0, 5.0, 3.0),
+    );
+    let u = Torque::new(1.5, -0.5, 2.0, 0.7);
+    let rest = State::new(Pose::new(1.0, 2.0, 0.3), WheelSpeeds::zeros());
+    let small = Torque::new(0.01, -0.02, 0.0, 0.015);
+
+    c.bench_function("predict/semi_implicit_euler", |b| {
+        b.iter(|| model.predict(black_box(&s), black_box(&u), Integrator::SemiImplicitEuler))
+    });
+    c.bench_function("predict/explicit_euler", |b| {
+        b.iter(|| model.predict(black_box(&s), black_box(&u), Integrator::ExplicitEuler))
+    });
+    c.bench_function("predict/at_rest_held_by_friction", |b| {
+        b.iter(|| {
+            model.predict(
+                black_box(&rest),
+                black_box(&small),
+                Integrator::SemiImplicitEuler,
+            )
+        })
+    });
+    c.bench_function("predict/horizon_7", |b| {
+        b.iter(|| {
+            let mut st = *black_box(&s);
+            for _ in 0..7 {
+                st = model.predict(&st, black_box(&u), Integrator::SemiImplicitEuler);
+            }
+            st
+        })
+    });
+    c.bench_function("plant/step_10_rk4_substeps", |b| {
+        b.iter(|| plant.step(black_box(&s), black_box(&u), black_box(0.5)))
+    });
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
