@@ -42,11 +42,18 @@ const TWO_POW_M32: f64 = 1.0 / 4_294_967_296.0;
 /// Two independent uniforms in `[0, 1)` with 32-bit resolution from one draw.
 #[inline(always)]
 pub(crate) fn uniform_pair(stream: &mut Stream) -> (f64, f64) {
-    let u = stream.next_u64();
-    (
-        (u >> 32) as f64 * TWO_POW_M32,
-        (u & 0xFFFF_FFFF) as f64 * TWO_POW_M32,
-    )
+    split_uniforms(stream.next_u64())
+}
+
+/// The two uniforms of one draw `u`: `r1` from the high half, `r2` from the low half.
+///
+/// Each half goes through `i32` (`h − 2³¹`, then `+ 2³¹` in `f64`, exact): packed
+/// `i32 → f64` conversion exists in baseline SSE2, so the move loop vectorises, whereas
+/// `u64 → f64` is a multi-instruction scalar sequence without AVX-512.
+#[inline(always)]
+pub(crate) fn split_uniforms(u: u64) -> (f64, f64) {
+    let to_unit = |h: u32| (f64::from((h ^ 0x8000_0000) as i32) + 2_147_483_648.0) * TWO_POW_M32;
+    (to_unit((u >> 32) as u32), to_unit(u as u32))
 }
 
 #[cfg(test)]

@@ -5,11 +5,12 @@
 //! scalars each. All of it, the per-particle random streams and the [`Solution`] are allocated
 //! in [`Pso::new`] and reused by every solve; a solve allocates nothing.
 
+use rand::Rng;
 use rayon::prelude::*;
 
 use crate::objective::sanitize;
 use crate::options::{GbestUpdate, PsoOptions};
-use crate::rng::{Stream, particle_stream, uniform_pair};
+use crate::rng::{Stream, particle_stream, split_uniforms, uniform_pair};
 use crate::{BatchObjective, Objective, PsoError};
 
 /// Why a solve stopped.
@@ -106,10 +107,13 @@ struct MoveCoefficients {
     c2: f64,
 }
 
+/// Dimensions moved per block: the random draws of a block go to a stack buffer first, so
+/// the arithmetic loop has no serial dependency and compiles to packed SIMD.
+const BLOCK: usize = 32;
+
 /// Moves one particle: velocity (34) clamped by (37), then position (35) clamped by (38).
-/// `r1`, `r2` are drawn per dimension from the particle's own stream.
+/// `r1`, `r2` are drawn per dimension from the particle's own stream (see the `rng` module).
 #[inline]
-#[allow(clippy::too_many_arguments)] // a hot kernel over parallel slices; a struct would only rename them
 fn move_particle(
     x: &mut [f64],
     v: &mut [f64],
@@ -120,16 +124,42 @@ fn move_particle(
     stream: &mut Stream,
 ) {
     let n = x.len();
-    let (v, pbest, gbest) = (&mut v[..n], &pbest[..n], &gbest[..n]);
-    let (lower, upper, vmax) = (&bounds.lower[..n], &bounds.upper[..n], &bounds.vmax[..n]);
-    for j in 0..n {
-        let (r1, r2) = uniform_pair(stream);
-        let xj = x[j];
-        let vj = k.w * v[j] + k.c1 * r1 * (pbest[j] - xj) + k.c2 * r2 * (gbest[j] - xj);
-        let vj = vj.max(-vmax[j]).min(vmax[j]);
-        v[j] = vj;
-        x[j] = (xj + vj).max(lower[j]).min(upper[j]);
+    let mut draws = [0u64; BLOCK];
+    let mut start = 0;
+    while start < n {
+        let end = (start + BLOCK).min(n);
+        let len = end - start;
+        for d in &mut draws[..len] {
+            *d = stream.next_u64();
+        }
+        let x = &mut x[start..end];
+        let v = &mut v[start..len + start];
+        let (p, g) = (&pbest[start..end], &gbest[start..end]);
+        let (lo, hi, vm) = (
+            &bounds.lower[start..end],
+            &bounds.upper[start..end],
+            &bounds.vmax[start..end],
+        );
+        for j in 0..len {
+            let (r1, r2) = split_uniforms(draws[j]);
+            let xj = x[j];
+            let vj = k.w * v[j] + k.c1 * r1 * (p[j] - xj) + k.c2 * r2 * (g[j] - xj);
+            let vj = clamp(vj, -vm[j], vm[j]);
+            v[j] = vj;
+            x[j] = clamp(xj + vj, lo[j], hi[j]);
+        }
+        start = end;
     }
+}
+
+/// `min(max(v, lo), hi)` for numbers known not to be NaN (everything in a move is finite:
+/// bounds are checked and costs never enter it). `f64::max`/`min` must handle NaN, which costs
+/// a compare-and-blend chain per call; these compile to single `maxsd`/`minsd`, and this clamp
+/// was most of a particle update's time before.
+#[inline(always)]
+fn clamp(v: f64, lo: f64, hi: f64) -> f64 {
+    let v = if v < lo { lo } else { v };
+    if v > hi { hi } else { v }
 }
 
 /// Personal-best update of Algorithm 2 lines 5–8 / 15–18 (`first`: round 1 sets it outright,
