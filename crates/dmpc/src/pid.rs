@@ -1,0 +1,344 @@
+//! PID baseline (paper §4): `K_p = 15`, `K_i = 0.1`, `K_d = 0.3` on each robot's error to its
+//! desired state (19), with an artificial potential field for collision and obstacle avoidance.
+//!
+//! The paper gives the three gains and nothing else. What the robot does with them here, from
+//! the same information as a DMPC agent (its measured state, its offset, the neighbours'
+//! messages, the obstacles and — the leader alone — the reference):
+//!
+//! 1. **Desired state** `x^d(k+1)` from (19)/(31): [`Problem::update`]'s desired pose at `s = 0`
+//!    (neighbours' assumed states at `k+1` plus offsets, and for the leader the reference).
+//! 2. **PID on the world-frame pose error** `e = x^d − x` (heading wrapped):
+//!    `v = K_p e + K_i ∫e dt + K_d ė_f`, a world-frame velocity command `(ẋ, ẏ, θ̇)`.
+//!    * *Derivative filtering*: `ė_f` is the backward difference of `e` through a first-order
+//!      low-pass with time constant [`PidSettings::derivative_time_constant`]
+//!      (`ė_f ← ė_f + t_s/(τ_d + t_s)·((e − e_prev)/t_s − ė_f)`); it is reset (not differenced)
+//!      at the first step and after a gap in the step index, so the start does not kick.
+//!    * *Anti-windup*: conditional integration — an axis integrates only while the torque was not
+//!      saturated at the previous step, or when integrating shrinks its integral; and every axis
+//!      is clamped to `±`[`PidSettings::integral_limit`].
+//! 3. **Potential field** added to `v` (Khatib's FIRAS gradient): every obstacle with clearance
+//!    `ρ` (to its surface) below the influence distance `ρ₀` pushes along the outward normal with
+//!    speed `η (1/ρ − 1/ρ₀)/ρ²`; every neighbour whose assumed position at `k+1` is closer than its
+//!    own `ρ₀` pushes the same way along the line between centres. `ρ` is floored at 1 cm so the
+//!    push stays finite (the torque limit bounds it anyway). Gains and ranges are
+//!    [`PidSettings`] fields (our choice; the paper does not say how its PID avoids obstacles).
+//! 4. **World → body → wheels**: `ẋ_b = T(θ)ᵀ v`, `q̇_cmd = J ẋ_b` (3).
+//! 5. **Wheel-speed loop with model feed-forward**: the torque that takes the wheels from `q̇` to
+//!    `q̇_cmd` in [`PidSettings::wheel_time_constant`] under the nominal (13):
+//!    `u = M_n (q̇_cmd − q̇)/τ_w + H_n R_w² q̇ + f R_w sgn(q̇_cmd)`, then saturated to
+//!    `[u_min, u_max]` (28).
+//!
+//! The plan repeats this torque over the horizon and rolls the prediction model out with it, so
+//! neighbours receive a meaningful assumed trajectory (24)–(25).
+
+use crate::controller::{Controller, Observation, Plan, SolveStats, SolveStatus};
+use crate::cost::{Problem, wrap_angle};
+use crate::error::DmpcError;
+use crate::messages::RobotId;
+use crate::settings::DmpcSettings;
+use mwmr_model::nalgebra::{Vector2, Vector3};
+use mwmr_model::{RobotModel, State, Torque, WheelSpeeds, rotation};
+use serde::{Deserialize, Serialize};
+
+/// Settings of the PID baseline. Only the three gains are the paper's; the rest is ours.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PidSettings {
+    /// Proportional gain `K_p` (1/s: m of error → m/s of command). Paper: 15.
+    pub kp: f64,
+    /// Integral gain `K_i` (1/s²). Paper: 0.1.
+    pub ki: f64,
+    /// Derivative gain `K_d` (dimensionless). Paper: 0.3.
+    pub kd: f64,
+    /// Time constant `τ_d` of the first-order filter on the error derivative (s). Default 0.05
+    /// (two sampling periods). 0 disables the filter.
+    pub derivative_time_constant: f64,
+    /// Clamp on each axis of the error integral `∫e dt` (m·s, rad·s). Default 1.0.
+    pub integral_limit: f64,
+    /// Conditional integration while the torque is saturated (anti-windup). Default true; off
+    /// integrates always (still clamped by `integral_limit`).
+    pub anti_windup: bool,
+    /// Time constant `τ_w` of the wheel-speed loop (s). Default 0.025 (one sampling period:
+    /// dead-beat on the nominal model).
+    pub wheel_time_constant: f64,
+    /// Obstacle repulsion gain `η_o` (m³/s). Default 0.5.
+    pub obstacle_gain: f64,
+    /// Obstacle influence distance `ρ₀` from the obstacle's surface (m). Default 0.8
+    /// (`R_obs` = 0.3 m plus half a metre).
+    pub obstacle_influence: f64,
+    /// Neighbour repulsion gain `η_n` (m³/s). Default 0.5.
+    pub neighbour_gain: f64,
+    /// Neighbour influence distance `ρ₀`, centre to centre (m). Default 0.7 (about 1.5 `R_coll`,
+    /// below the 1 m side of the paper's formations so that a formation at rest feels nothing).
+    pub neighbour_influence: f64,
+}
+
+impl Default for PidSettings {
+    fn default() -> Self {
+        Self {
+            kp: 15.0,
+            ki: 0.1,
+            kd: 0.3,
+            derivative_time_constant: 0.05,
+            integral_limit: 1.0,
+            anti_windup: true,
+            wheel_time_constant: 0.025,
+            obstacle_gain: 0.5,
+            obstacle_influence: 0.8,
+            neighbour_gain: 0.5,
+            neighbour_influence: 0.7,
+        }
+    }
+}
+
+impl PidSettings {
+    /// Checks every field.
+    ///
+    /// ## Errors
+    /// [`DmpcError::InvalidSetting`] naming the first bad field.
+    pub fn validate(&self) -> Result<(), DmpcError> {
+        let nonneg = |v: f64| v.is_finite() && v >= 0.0;
+        let pos = |v: f64| v.is_finite() && v > 0.0;
+        let checks: [(&'static str, bool, &'static str); 10] = [
+            ("pid.kp", nonneg(self.kp), "a finite gain ≥ 0"),
+            ("pid.ki", nonneg(self.ki), "a finite gain ≥ 0"),
+            ("pid.kd", nonneg(self.kd), "a finite gain ≥ 0"),
+            (
+                "pid.derivative_time_constant",
+                nonneg(self.derivative_time_constant),
+                "a finite time ≥ 0 (s)",
+            ),
+            (
+                "pid.integral_limit",
+                nonneg(self.integral_limit),
+                "a finite bound ≥ 0",
+            ),
+            (
+                "pid.wheel_time_constant",
+                pos(self.wheel_time_constant),
+                "a finite time > 0 (s)",
+            ),
+            (
+                "pid.obstacle_gain",
+                nonneg(self.obstacle_gain),
+                "a finite gain ≥ 0",
+            ),
+            (
+                "pid.obstacle_influence",
+                pos(self.obstacle_influence),
+                "a finite distance > 0 (m)",
+            ),
+            (
+                "pid.neighbour_gain",
+                nonneg(self.neighbour_gain),
+                "a finite gain ≥ 0",
+            ),
+            (
+                "pid.neighbour_influence",
+                pos(self.neighbour_influence),
+                "a finite distance > 0 (m)",
+            ),
+        ];
+        for (field, ok, expected) in checks {
+            if !ok {
+                return Err(DmpcError::InvalidSetting { field, expected });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Smallest distance used in the potential field (m), so the push stays finite.
+const MIN_RANGE: f64 = 0.01;
+
+/// FIRAS repulsion speed `η (1/ρ − 1/ρ₀)/ρ²` (0 beyond `ρ₀`).
+fn firas(gain: f64, rho: f64, rho0: f64) -> f64 {
+    if rho >= rho0 {
+        return 0.0;
+    }
+    let r = rho.max(MIN_RANGE);
+    gain * (1.0 / r - 1.0 / rho0) / (r * r)
+}
+
+/// The PID baseline controller of one robot (see the module docs).
+///
+/// ```
+/// use dmpc::{Controller, Observation, Plan, Reference, DmpcSettings};
+/// use dmpc::pid::{PidController, PidSettings};
+/// use mwmr_model::{RobotModel, RobotParams, State};
+/// let model = RobotModel::new(RobotParams::default())?;
+/// let mut pid = PidController::new(1, model, &DmpcSettings::default(), &PidSettings::default())?;
+/// let reference = Reference::Line { start: [1.0, 0.0], velocity: [0.0, 0.0], heading: 0.0 };
+/// let state = State::default();
+/// let obs = Observation { id: 1, step: 0, time: 0.0, state: &state, offset: [0.0, 0.0],
+///     reference: Some(&reference), inbox: &[], obstacles: &[] };
+/// let mut plan = Plan::default();
+/// pid.solve(&obs, &mut plan);
+/// assert!(plan.controls[0].iter().all(|u| *u > 0.0)); // forward, towards x = 1
+/// # Ok::<(), dmpc::DmpcError>(())
+/// ```
+#[derive(Debug)]
+pub struct PidController {
+    id: RobotId,
+    model: RobotModel,
+    settings: PidSettings,
+    problem: Problem,
+    integral: Vector3<f64>,
+    derivative: Vector3<f64>,
+    previous_error: Vector3<f64>,
+    previous_step: Option<u64>,
+    saturated: bool,
+}
+
+impl PidController {
+    /// A PID controller for robot `id`.
+    ///
+    /// ## Errors
+    /// [`DmpcError::InvalidSetting`] for a bad [`PidSettings`] field or a zero horizon.
+    pub fn new(
+        id: RobotId,
+        model: RobotModel,
+        dmpc: &DmpcSettings,
+        pid: &PidSettings,
+    ) -> Result<Self, DmpcError> {
+        pid.validate()?;
+        let problem = Problem::new(model.clone(), dmpc)?;
+        Ok(Self {
+            id,
+            model,
+            settings: pid.clone(),
+            problem,
+            integral: Vector3::zeros(),
+            derivative: Vector3::zeros(),
+            previous_error: Vector3::zeros(),
+            previous_step: None,
+            saturated: false,
+        })
+    }
+
+    /// The robot this controller drives.
+    pub fn id(&self) -> RobotId {
+        self.id
+    }
+
+    /// The current error integral `∫e dt` (world frame: m·s, m·s, rad·s).
+    pub fn integral(&self) -> Vector3<f64> {
+        self.integral
+    }
+
+    /// The potential-field velocity (world frame, m/s) at position `p`, from the obstacles and
+    /// the neighbours' assumed positions at `k+1` in the current problem.
+    fn repulsion(&self, p: &Vector2<f64>) -> Vector2<f64> {
+        let s = &self.settings;
+        let mut v = Vector2::zeros();
+        for o in self.problem.obstacles() {
+            let (c, n) = crate::sqp::clearance_and_normal(o, p);
+            v += n * firas(s.obstacle_gain, c, s.obstacle_influence);
+        }
+        for j in 0..self.problem.neighbour_count() {
+            let d = p - self.problem.neighbour_position(0, j);
+            let dist = d.norm();
+            if dist < s.neighbour_influence {
+                let n = if dist > 0.0 {
+                    d / dist
+                } else {
+                    Vector2::new(1.0, 0.0)
+                };
+                v += n * firas(s.neighbour_gain, dist, s.neighbour_influence);
+            }
+        }
+        v
+    }
+
+    /// The torque `u = M_n (q̇_cmd − q̇)/τ_w + H_n R_w² q̇ + f R_w sgn(q̇_cmd)` (unsaturated).
+    fn wheel_loop(&self, q_dot: &WheelSpeeds, q_cmd: &WheelSpeeds) -> Torque {
+        let p = self.model.params();
+        let r = p.wheel_radius;
+        let viscous = self.model.viscous_matrix() * q_dot * (r * r);
+        let friction = q_cmd.map(|w| {
+            if w > 0.0 {
+                1.0
+            } else if w < 0.0 {
+                -1.0
+            } else {
+                0.0
+            }
+        }) * (self.model.friction_force() * r);
+        self.model.mass_matrix() * (q_cmd - q_dot) / self.settings.wheel_time_constant
+            + viscous
+            + friction
+    }
+}
+
+impl Controller for PidController {
+    fn name(&self) -> &'static str {
+        "pid"
+    }
+
+    fn solve(&mut self, obs: &Observation<'_>, plan: &mut Plan) -> SolveStats {
+        let ts = self.model.params().sample_time;
+        let s = self.settings.clone();
+        self.problem.update(obs);
+        let x = *obs.state;
+        let desired = self.problem.desired()[0];
+        let e = Vector3::new(
+            desired.x - x.pose.x,
+            desired.y - x.pose.y,
+            wrap_angle(desired.z - x.pose.z),
+        );
+
+        let consecutive = self
+            .previous_step
+            .is_some_and(|k| obs.step == k.wrapping_add(1));
+        if consecutive {
+            let raw = (e - self.previous_error) / ts;
+            let alpha = ts / (s.derivative_time_constant + ts);
+            self.derivative += (raw - self.derivative) * alpha;
+            for a in 0..3 {
+                // Conditional integration: hold the integral while saturated unless it unwinds.
+                let step = e[a] * ts;
+                if !(s.anti_windup && self.saturated) || step * self.integral[a] < 0.0 {
+                    self.integral[a] = (self.integral[a] + step)
+                        .clamp(-s.integral_limit, s.integral_limit);
+                }
+            }
+        } else {
+            self.derivative = Vector3::zeros();
+        }
+        self.previous_error = e;
+        self.previous_step = Some(obs.step);
+
+        let mut v = e * s.kp + self.integral * s.ki + self.derivative * s.kd;
+        let push = self.repulsion(&x.pose.xy());
+        v.x += push.x;
+        v.y += push.y;
+
+        let body = rotation(x.pose.z).transpose() * v;
+        let q_cmd = self.model.wheel_speeds_for_body_velocity(&body);
+        let raw = self.wheel_loop(&x.wheel_speeds, &q_cmd);
+        let u = self.model.saturate(&raw);
+        // A NaN command counts as saturated so that it cannot wind the integral up either.
+        self.saturated = (0..4).any(|w| raw[w].is_nan() || (raw[w] - u[w]).abs() > 0.0);
+        let u = if u.iter().all(|c| c.is_finite()) {
+            u
+        } else {
+            Torque::zeros()
+        };
+
+        let n = self.problem.horizon();
+        plan.controls.clear();
+        plan.controls.resize(n, u);
+        plan.states.clear();
+        plan.states.push(x);
+        let mut state: State = x;
+        for _ in 0..n {
+            state = self.model.predict(&state, &u, self.problem.integrator());
+            plan.states.push(state);
+        }
+        SolveStats {
+            status: SolveStatus::Converged,
+            evaluations: 0,
+            cost: f64::NAN,
+        }
+    }
+}

@@ -1,0 +1,895 @@
+//! SQP-DMPC baseline (paper §4): the same problem (26)–(33) as PSO-DMPC, solved by sequential
+//! quadratic programming with QP subproblems through clarabel.
+//!
+//! Only the optimizer differs from PSO-DMPC: the problem is [`Problem`] (updated from the
+//! observation with [`Problem::update`]), and the reported cost is [`Problem::cost`], the exact
+//! (26)–(33).
+//!
+//! ## Linearization of the prediction model
+//! [`Linearization::step`] returns `x⁺ = f(x, u)` ([`RobotModel::predict`]) with the analytic
+//! Jacobians `A = ∂x⁺/∂x` (7×7) and `B = ∂x⁺/∂u` (7×4). With `h = t_s`, `K = H_n R_w²`,
+//! `c = h f R_w` and the friction-free predictor `v* = q̇ + h M_n⁻¹(u − K q̇)`, the wheel step
+//! solves `q̇⁺ = argmin ½‖v − v*‖²_M + Σ c_i|v_i|` (mwmr-model's friction module). Let `Z` be the
+//! wheels that end the step held by stiction (`q̇⁺_i = 0`) and `F` the others, whose friction
+//! sign `σ_F` is that of `q̇⁺_F`. **Treating the sign pattern (and so `sgn` and the stiction set)
+//! as locally constant** — true on an open set around almost every point; the map is only
+//! piecewise smooth where a wheel starts or stops — the step is linear:
+//! `q̇⁺_F = (M_FF)⁻¹ (M q̇ + h(u − K q̇) − c∘σ)_F`, `q̇⁺_Z = 0`. With `B_F` = `(M_FF)⁻¹`
+//! embedded in 4×4 (zero rows/columns on `Z`; `B_F = M_n⁻¹` when every wheel turns):
+//!
+//! ```text
+//! ∂q̇⁺/∂q̇ = B_F (M_n − h K),        ∂q̇⁺/∂u = h B_F            (= I − h M⁻¹K, h M⁻¹ if Z = ∅)
+//! explicit Euler:      p⁺ = p + h T(θ) J⁺ q̇
+//!   ∂p⁺/∂p = I + h T'(θ) J⁺ q̇ e_θᵀ,   ∂p⁺/∂q̇ = h T(θ) J⁺,     ∂p⁺/∂u = 0
+//! semi-implicit Euler: p⁺ = p + h T(θ) J⁺ q̇⁺
+//!   ∂p⁺/∂p = I + h T'(θ) J⁺ q̇⁺ e_θᵀ,  ∂p⁺/∂q̇ = h T(θ) J⁺ ∂q̇⁺/∂q̇,  ∂p⁺/∂u = h T(θ) J⁺ ∂q̇⁺/∂u
+//! ```
+//!
+//! A torque outside `[u_min, u_max]` is clipped by `predict`, so its column of `B` is zero. A
+//! test checks `A` and `B` against central differences.
+//!
+//! ## The SQP iteration
+//! With the chained sensitivities `G_{s,t} = ∂p(k+s+1)/∂u(k+t)` (`t ≤ s`), each iteration solves
+//! for a step `δ` (4·N_p torques) and slacks `τ` (one per penalty term in the working set):
+//!
+//! ```text
+//! min  ½ δᵀ H δ + gᵀ δ + Σ_j K_j τ_j
+//! s.t. u_min − u ≤ δ ≤ u_max − u,   τ ≥ 0,   τ_j ≥ R_j − d_j − ∇d_jᵀ δ
+//! ```
+//!
+//! * `H = 2 Σ_s G_sᵀ W_s G_s + 2R` is the **Gauss–Newton** Hessian of the tracking, terminal
+//!   (29) and control residuals (`W_s = Q`, times `1 + w_T` at `s = N_p − 1`), `g` the exact
+//!   gradient of that smooth part. `H ⪰ 2R ≻ 0`, so every QP is strictly convex.
+//! * The **penalties** (32)–(33) are piecewise linear, `K_j max(0, R_j − d_j)`. They enter
+//!   *exactly as in PSO's cost*, through an epigraph slack `τ_j` per term on the linearized
+//!   distance `d_j + ∇d_jᵀ δ` (an ℓ₁-penalty QP, Fletcher's Sℓ₁QP). So SQP minimises the same
+//!   objective as PSO; no hard constraint is added that PSO does not have. The working set holds
+//!   the terms with `d_j ≤ R_j + ` [`SqpSettings::penalty_margin`]; a term outside it that a step
+//!   would activate is caught by the line search (the merit function is the full cost) and joins
+//!   the set at the next iteration.
+//! * **Line search**: backtracking Armijo on the true cost (26) as merit function,
+//!   `J(u + αδ) ≤ J(u) − σ α Δm`, `Δm = m(0) − m(δ) ≥ 0` the decrease the QP model predicts
+//!   (the model's value at `δ = 0` is `J(u)` exactly), halving `α` at most
+//!   [`SqpSettings::max_backtracks`] times.
+//! * **Termination**: [`SolveStatus::Converged`] when the predicted decrease `Δm`, the accepted
+//!   relative decrease, or the step `‖αδ‖∞` fall below [`SqpSettings::tolerance`] (relative to
+//!   `max(1, J)` and `max(1, ‖u‖∞)`); [`SolveStatus::MaxIterations`] after `I_max` iterations or
+//!   when a later QP or line search fails after progress was made.
+//! * **Fallback**: if the data are not finite, or the first iteration's QP fails (clarabel status
+//!   other than `Solved`/`AlmostSolved`, a panic inside it, or non-finite QP data) or its line
+//!   search finds no decrease, the plan is the previous solution shifted by one step (24) — zero
+//!   torques at the first solve — and the status is [`SolveStatus::Fallback`].
+//!
+//! ## Initial guess and randomness
+//! As in the paper, each solve starts from a guess uniform in the torque box, drawn from a
+//! Xoshiro256++ stream seeded by SplitMix64 from `(seed, id, step)`, so runs are deterministic;
+//! [`SqpSettings::warm_start`] starts from the shifted previous solution instead.
+//!
+//! ## Memory
+//! The QP's sparsity structure depends only on the working-set size `m`; one clarabel solver per
+//! `m` is built the first time that size occurs and re-used afterwards through `update_P`,
+//! `update_q`, `update_A` and `update_b` (presolve and zero-dropping are off so updates are
+//! allowed). Sensitivities, Hessian and rows are buffers of the controller.
+//!
+//! References: R. Fletcher, *Practical Methods of Optimization*, 2nd ed., Wiley 1987, §14.4
+//! (Sℓ₁QP); J. Nocedal, S. Wright, *Numerical Optimization*, 2nd ed., Springer 2006, §10.3
+//! (Gauss–Newton), §18 (SQP); P. Goulart, Y. Chen, "Clarabel: an interior-point solver for conic
+//! programs with quadratic objectives", 2024.
+
+use crate::controller::{Controller, Observation, Plan, SolveStats, SolveStatus};
+use crate::cost::Problem;
+use crate::error::DmpcError;
+use crate::messages::RobotId;
+use crate::obstacle::Obstacle;
+use crate::settings::DmpcSettings;
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
+};
+use mwmr_model::nalgebra::{DMatrix, DVector, Matrix3, Matrix4, SMatrix, Vector2, Vector3, Vector4};
+use mwmr_model::{Integrator, RobotModel, State, Torque, rotation, rotation_derivative};
+use rand::{Rng, SeedableRng};
+use rand_xoshiro::Xoshiro256PlusPlus;
+use serde::{Deserialize, Serialize};
+use std::panic::{AssertUnwindSafe, catch_unwind};
+
+/// Settings of the SQP optimizer (paper §4: random initial guess in the torque box,
+/// `I_max = 30`, termination `ε = 10⁻²⁰`, which is below double precision; see `tolerance`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct SqpSettings {
+    /// Maximum SQP iterations `I_max`. Paper: 30.
+    pub max_iterations: usize,
+    /// Termination tolerance on the predicted and the accepted relative cost decrease and on the
+    /// relative step. The paper's 10⁻²⁰ is below double precision (a cost of 10³ cannot change by
+    /// less than about 10⁻¹³); our choice 10⁻⁸.
+    pub tolerance: f64,
+    /// Start from the shifted previous solution instead of a random guess in the torque box
+    /// (the paper's initial guess). Default false, as in the paper.
+    pub warm_start: bool,
+    /// Distance (m) beyond `R_coll`/`R_obs` within which a collision or obstacle term joins the
+    /// QP's working set (see the module docs). Default 0.25: more than a robot moves over the
+    /// horizon between two iterations in practice.
+    pub penalty_margin: f64,
+    /// Armijo constant `σ` of the line search. Default 10⁻⁴.
+    pub armijo: f64,
+    /// Maximum halvings of the step in the line search. Default 12.
+    pub max_backtracks: usize,
+    /// Iteration limit of each clarabel QP solve. Default 50 (clarabel's own default is 200;
+    /// these small QPs take 8–15).
+    pub qp_max_iterations: u32,
+}
+
+impl Default for SqpSettings {
+    fn default() -> Self {
+        Self {
+            max_iterations: 30,
+            tolerance: 1e-8,
+            warm_start: false,
+            penalty_margin: 0.25,
+            armijo: 1e-4,
+            max_backtracks: 12,
+            qp_max_iterations: 50,
+        }
+    }
+}
+
+impl SqpSettings {
+    /// Checks every field.
+    ///
+    /// ## Errors
+    /// [`DmpcError::InvalidSetting`] naming the first bad field.
+    pub fn validate(&self) -> Result<(), DmpcError> {
+        let bad = |field, expected| Err(DmpcError::InvalidSetting { field, expected });
+        if self.max_iterations == 0 {
+            return bad("sqp.max_iterations", "at least one iteration");
+        }
+        if !(self.tolerance.is_finite() && self.tolerance >= 0.0) {
+            return bad("sqp.tolerance", "a finite value ≥ 0");
+        }
+        if !(self.penalty_margin.is_finite() && self.penalty_margin >= 0.0) {
+            return bad("sqp.penalty_margin", "a finite distance ≥ 0 (m)");
+        }
+        if !(self.armijo > 0.0 && self.armijo < 1.0) {
+            return bad("sqp.armijo", "a value in (0, 1)");
+        }
+        if self.qp_max_iterations == 0 {
+            return bad("sqp.qp_max_iterations", "at least one iteration");
+        }
+        Ok(())
+    }
+}
+
+/// `∂x⁺/∂x` of one prediction step, state order `(x, y, θ, q̇₁..q̇₄)`.
+pub type StateJacobian = SMatrix<f64, 7, 7>;
+/// `∂x⁺/∂u` of one prediction step.
+pub type InputJacobian = SMatrix<f64, 7, 4>;
+
+/// Signed clearance from `p` to `o`'s surface and its gradient (the outward unit normal).
+pub(crate) fn clearance_and_normal(o: &Obstacle, p: &Vector2<f64>) -> (f64, Vector2<f64>) {
+    let c = o.clearance(p);
+    let d = p - o.closest_point(p);
+    let n = d.norm();
+    if n > 1e-9 {
+        // Outside the normal points away from the boundary point, inside towards it.
+        let unit = d / n;
+        return (c, if c >= 0.0 { unit } else { -unit });
+    }
+    // On the boundary: central differences of the clearance, then the direction from the centre.
+    let h = 1e-6;
+    let gx = o.clearance(&(p + Vector2::new(h, 0.0))) - o.clearance(&(p - Vector2::new(h, 0.0)));
+    let gy = o.clearance(&(p + Vector2::new(0.0, h))) - o.clearance(&(p - Vector2::new(0.0, h)));
+    let g = Vector2::new(gx, gy);
+    if g.norm() > 0.0 {
+        return (c, g.normalize());
+    }
+    let r = p - o.center();
+    if r.norm() > 0.0 {
+        (c, r.normalize())
+    } else {
+        (c, Vector2::new(1.0, 0.0))
+    }
+}
+
+/// The prediction model with its analytic Jacobians (see the module docs for the derivation).
+///
+/// ```
+/// use dmpc::sqp::Linearization;
+/// use mwmr_model::{Integrator, RobotModel, RobotParams, State, Torque};
+/// let model = RobotModel::new(RobotParams::default())?;
+/// let lin = Linearization::new(model.clone());
+/// let x = State::default();
+/// let u = Torque::new(1.0, 0.5, -0.2, 0.3);
+/// let (next, _a, b) = lin.step(&x, &u, Integrator::SemiImplicitEuler);
+/// assert_eq!(next, model.predict(&x, &u, Integrator::SemiImplicitEuler));
+/// assert!(b[(0, 0)] > 0.0); // wheel 1 pushes the robot forward
+/// # Ok::<(), mwmr_model::ModelError>(())
+/// ```
+#[derive(Clone, Debug)]
+pub struct Linearization {
+    model: RobotModel,
+    /// `(M_FF)⁻¹` embedded in 4×4 for each set `F` of free wheels (bit `i`: wheel `i` turns).
+    block_inv: [Matrix4<f64>; 16],
+    /// `M_n − h K`.
+    mass_minus_damping: Matrix4<f64>,
+}
+
+impl Linearization {
+    /// Precomputes the inverses of the principal blocks of `M_n`.
+    pub fn new(model: RobotModel) -> Self {
+        let m = *model.mass_matrix();
+        let mut block_inv = [Matrix4::zeros(); 16];
+        for (mask, slot) in block_inv.iter_mut().enumerate() {
+            let p = Matrix4::from_diagonal(&Vector4::from_fn(|i, _| {
+                if mask & (1 << i) != 0 { 1.0 } else { 0.0 }
+            }));
+            // P M P + (I − P) is block-diagonal [M_FF, I]; M_n is SPD so the block is too.
+            let reduced = p * m * p + (Matrix4::identity() - p);
+            let inv = reduced.try_inverse().unwrap_or_else(Matrix4::zeros);
+            *slot = p * inv * p;
+        }
+        let p = model.params();
+        let h = p.sample_time;
+        let k = model.viscous_matrix() * (p.wheel_radius * p.wheel_radius);
+        Self {
+            block_inv,
+            mass_minus_damping: m - k * h,
+            model,
+        }
+    }
+
+    /// The model being linearized.
+    pub fn model(&self) -> &RobotModel {
+        &self.model
+    }
+
+    /// One prediction step `x⁺ = f(x, u)` ([`RobotModel::predict`], torque saturated) with
+    /// `A = ∂x⁺/∂x` and `B = ∂x⁺/∂u`, the friction sign pattern held constant.
+    pub fn step(
+        &self,
+        state: &State,
+        torque: &Torque,
+        integrator: Integrator,
+    ) -> (State, StateJacobian, InputJacobian) {
+        let p = self.model.params();
+        let h = p.sample_time;
+        let next = self.model.predict(state, torque, integrator);
+        let has_friction = self.model.friction_force() > 0.0;
+        let mut mask = 0usize;
+        for i in 0..4 {
+            // A held wheel ends the step at exactly zero (its row of the block inverse is zero).
+            if !(has_friction && next.wheel_speeds[i] == 0.0) {
+                mask |= 1 << i;
+            }
+        }
+        let bf = &self.block_inv[mask];
+        let dv_dq = bf * self.mass_minus_damping;
+        let mut dv_du = bf * h;
+        for w in 0..4 {
+            let u = torque[w];
+            if !(u >= p.torque_min && u <= p.torque_max) {
+                dv_du.column_mut(w).fill(0.0); // clipped by saturation
+            }
+        }
+        let theta = state.pose.z;
+        let t_jp = rotation(theta) * self.model.jacobian_pinv() * h; // h T J⁺ (3×4)
+        let dt_jp = rotation_derivative(theta) * self.model.jacobian_pinv() * h;
+        let mut a = StateJacobian::zeros();
+        let mut b = InputJacobian::zeros();
+        a.fixed_view_mut::<3, 3>(0, 0).copy_from(&Matrix3::identity());
+        a.fixed_view_mut::<4, 4>(3, 3).copy_from(&dv_dq);
+        b.fixed_view_mut::<4, 4>(3, 0).copy_from(&dv_du);
+        let moving = match integrator {
+            Integrator::ExplicitEuler => state.wheel_speeds,
+            Integrator::SemiImplicitEuler => next.wheel_speeds,
+        };
+        let d_theta: Vector3<f64> = dt_jp * moving;
+        a.fixed_view_mut::<3, 1>(0, 2)
+            .copy_from(&(Vector3::new(0.0, 0.0, 1.0) + d_theta));
+        match integrator {
+            Integrator::ExplicitEuler => {
+                a.fixed_view_mut::<3, 4>(0, 3).copy_from(&t_jp);
+            }
+            Integrator::SemiImplicitEuler => {
+                a.fixed_view_mut::<3, 4>(0, 3).copy_from(&(t_jp * dv_dq));
+                b.fixed_view_mut::<3, 4>(0, 0).copy_from(&(t_jp * dv_du));
+            }
+        }
+        (next, a, b)
+    }
+}
+
+/// One collision or obstacle term of the working set: `K (R − d)` when `d ≤ R`.
+#[derive(Clone, Copy, Debug)]
+struct Term {
+    gain: f64,
+    radius: f64,
+    distance: f64,
+}
+
+/// One clarabel solver for a fixed working-set size, with its data buffers.
+struct QpSolver {
+    solver: DefaultSolver<f64>,
+}
+
+/// The QP data for working-set size `m` (structure fixed, values rewritten each iteration).
+struct QpData {
+    n_u: usize,
+    m: usize,
+    p: CscMatrix<f64>,
+    a: CscMatrix<f64>,
+    q: Vec<f64>,
+    b: Vec<f64>,
+    cones: Vec<SupportedConeT<f64>>,
+}
+
+impl QpData {
+    fn new(n_u: usize, m: usize) -> Self {
+        let n = n_u + m;
+        // P: upper triangle of the dense torque block; slack columns empty.
+        let mut colptr = Vec::with_capacity(n + 1);
+        let mut rowval = Vec::with_capacity(n_u * (n_u + 1) / 2);
+        colptr.push(0);
+        for j in 0..n {
+            if j < n_u {
+                rowval.extend(0..=j);
+            }
+            colptr.push(rowval.len());
+        }
+        let nnz = rowval.len();
+        let p = CscMatrix::new(n, n, colptr, rowval, vec![0.0; nnz]);
+        // A: rows [0, n_u) δ ≤ ·; [n_u, 2n_u) −δ ≤ ·; [2n_u, 2n_u+m) −τ ≤ 0;
+        // [2n_u+m, 2n_u+2m) −∇dᵀδ − τ ≤ d − R.
+        let rows = 2 * n_u + 2 * m;
+        let mut colptr = Vec::with_capacity(n + 1);
+        let mut rowval = Vec::with_capacity(n_u * (2 + m) + 2 * m);
+        let mut nzval = Vec::with_capacity(n_u * (2 + m) + 2 * m);
+        colptr.push(0);
+        for j in 0..n_u {
+            rowval.push(j);
+            nzval.push(1.0);
+            rowval.push(n_u + j);
+            nzval.push(-1.0);
+            for i in 0..m {
+                rowval.push(2 * n_u + m + i);
+                nzval.push(0.0);
+            }
+            colptr.push(rowval.len());
+        }
+        for i in 0..m {
+            rowval.push(2 * n_u + i);
+            nzval.push(-1.0);
+            rowval.push(2 * n_u + m + i);
+            nzval.push(-1.0);
+            colptr.push(rowval.len());
+        }
+        let a = CscMatrix::new(rows, n, colptr, rowval, nzval);
+        Self {
+            n_u,
+            m,
+            p,
+            a,
+            q: vec![0.0; n],
+            b: vec![0.0; rows],
+            cones: vec![SupportedConeT::NonnegativeConeT(rows)],
+        }
+    }
+
+    fn all_finite(&self) -> bool {
+        self.p.nzval.iter().all(|v| v.is_finite())
+            && self.a.nzval.iter().all(|v| v.is_finite())
+            && self.q.iter().all(|v| v.is_finite())
+            && self.b.iter().all(|v| v.is_finite())
+    }
+}
+
+/// Clarabel solvers and QP data, one per working-set size, built on first use.
+#[derive(Default)]
+struct QpCache {
+    data: Vec<Option<QpData>>,
+    solvers: Vec<Option<QpSolver>>,
+    qp_max_iterations: u32,
+}
+
+impl std::fmt::Debug for QpCache {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("QpCache")
+            .field("sizes", &self.data.iter().filter(|d| d.is_some()).count())
+            .field("qp_max_iterations", &self.qp_max_iterations)
+            .finish()
+    }
+}
+
+impl QpCache {
+    fn settings(&self) -> DefaultSettings<f64> {
+        DefaultSettingsBuilder::default()
+            .verbose(false)
+            .presolve_enable(false)
+            .input_sparse_dropzeros(false)
+            .max_iter(self.qp_max_iterations)
+            .build()
+            .unwrap_or_default()
+    }
+
+    fn data_mut(&mut self, n_u: usize, m: usize) -> &mut QpData {
+        if self.data.len() <= m {
+            self.data.resize_with(m + 1, || None);
+            self.solvers.resize_with(m + 1, || None);
+        }
+        self.data[m].get_or_insert_with(|| QpData::new(n_u, m))
+    }
+
+    /// Solves the QP currently in `data[m]`, writing the primal solution into `x`. Returns
+    /// whether clarabel reports `Solved` or `AlmostSolved`.
+    fn solve(&mut self, m: usize, x: &mut Vec<f64>) -> bool {
+        let settings = self.settings();
+        let Some(data) = self.data.get(m).and_then(|d| d.as_ref()) else {
+            return false;
+        };
+        if !data.all_finite() {
+            return false;
+        }
+        // First try the persistent solver (data update), then a fresh one.
+        for attempt in 0..2 {
+            let slot = &mut self.solvers[m];
+            if attempt == 1 || slot.is_none() {
+                *slot = DefaultSolver::new(
+                    &data.p,
+                    &data.q,
+                    &data.a,
+                    &data.b,
+                    &data.cones,
+                    settings.clone(),
+                )
+                .ok()
+                .map(|solver| QpSolver { solver });
+            } else if let Some(s) = slot.as_mut() {
+                let updated = s.solver.update_P(&data.p.nzval).is_ok()
+                    && s.solver.update_q(&data.q).is_ok()
+                    && s.solver.update_A(&data.a.nzval).is_ok()
+                    && s.solver.update_b(&data.b).is_ok();
+                if !updated {
+                    *slot = None;
+                    continue;
+                }
+            }
+            let Some(s) = slot.as_mut() else {
+                continue;
+            };
+            let ran = catch_unwind(AssertUnwindSafe(|| s.solver.solve())).is_ok();
+            let ok = ran
+                && matches!(
+                    s.solver.solution.status,
+                    SolverStatus::Solved | SolverStatus::AlmostSolved
+                )
+                && s.solver.solution.x.iter().all(|v| v.is_finite());
+            if ok {
+                x.clear();
+                x.extend_from_slice(&s.solver.solution.x);
+                return true;
+            }
+            if !ran {
+                *slot = None; // its state is unknown after a panic
+            }
+        }
+        false
+    }
+}
+
+/// How [`SqpController::iterate`] ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Outcome {
+    Converged,
+    MaxIterations,
+    Failed,
+}
+
+/// The SQP-DMPC controller of one robot (see the module docs).
+///
+/// ```
+/// use dmpc::{Controller, Observation, Plan, Reference, DmpcSettings, SolveStatus};
+/// use dmpc::sqp::{SqpController, SqpSettings};
+/// use mwmr_model::{RobotModel, RobotParams, State};
+/// let model = RobotModel::new(RobotParams::default())?;
+/// let mut sqp = SqpController::new(1, model, &DmpcSettings::default(), &SqpSettings::default(), 7)?;
+/// let reference = Reference::Line { start: [0.0, 0.0], velocity: [1.0, 0.0], heading: 0.0 };
+/// let state = State::default();
+/// let obs = Observation { id: 1, step: 0, time: 0.0, state: &state, offset: [0.0, 0.0],
+///     reference: Some(&reference), inbox: &[], obstacles: &[] };
+/// let mut plan = Plan::default();
+/// let stats = sqp.solve(&obs, &mut plan);
+/// assert_ne!(stats.status, SolveStatus::Fallback);
+/// assert!(plan.states[7].pose.x > 0.0); // it follows the reference forward
+/// # Ok::<(), dmpc::DmpcError>(())
+/// ```
+#[derive(Debug)]
+pub struct SqpController {
+    id: RobotId,
+    seed: u64,
+    settings: SqpSettings,
+    problem: Problem,
+    lin: Linearization,
+    lower: f64,
+    upper: f64,
+    /// Current iterate, trial point, previous solution (shifted at the next solve), fallback.
+    u: Vec<f64>,
+    trial: Vec<f64>,
+    previous: Vec<f64>,
+    has_previous: bool,
+    fallback: Vec<f64>,
+    states: Vec<State>,
+    a_mats: Vec<StateJacobian>,
+    b_mats: Vec<InputJacobian>,
+    /// `∂x(k+s+1)/∂u(k+t)` at `[s·N_p + t]`, `t ≤ s`.
+    sens: Vec<InputJacobian>,
+    /// Weighted pose Jacobian `W^{1/2} G` (3N_p × 4N_p), residuals `W^{1/2} e`, Hessian, gradient.
+    jac: DMatrix<f64>,
+    residual: DVector<f64>,
+    hessian: DMatrix<f64>,
+    gradient: DVector<f64>,
+    terms: Vec<Term>,
+    /// Row `i` of the working set: `∇d_iᵀ ∂p/∂u` at `[i·4N_p ..]`.
+    term_rows: Vec<f64>,
+    qp: QpCache,
+    qp_x: Vec<f64>,
+}
+
+impl SqpController {
+    /// An SQP controller for robot `id`; `seed` drives the random initial guesses.
+    ///
+    /// ## Errors
+    /// [`DmpcError::InvalidSetting`] for a bad [`SqpSettings`] field or a zero horizon.
+    pub fn new(
+        id: RobotId,
+        model: RobotModel,
+        dmpc: &DmpcSettings,
+        sqp: &SqpSettings,
+        seed: u64,
+    ) -> Result<Self, DmpcError> {
+        sqp.validate()?;
+        let problem = Problem::new(model.clone(), dmpc)?;
+        let n = problem.horizon();
+        let nu = problem.dim();
+        let (lower, upper) = (model.params().torque_min, model.params().torque_max);
+        Ok(Self {
+            id,
+            seed,
+            settings: sqp.clone(),
+            problem,
+            lin: Linearization::new(model),
+            lower,
+            upper,
+            u: vec![0.0; nu],
+            trial: vec![0.0; nu],
+            previous: vec![0.0; nu],
+            has_previous: false,
+            fallback: vec![0.0; nu],
+            states: vec![State::default(); n + 1],
+            a_mats: vec![StateJacobian::zeros(); n],
+            b_mats: vec![InputJacobian::zeros(); n],
+            sens: vec![InputJacobian::zeros(); n * n],
+            jac: DMatrix::zeros(3 * n, nu),
+            residual: DVector::zeros(3 * n),
+            hessian: DMatrix::zeros(nu, nu),
+            gradient: DVector::zeros(nu),
+            terms: Vec::new(),
+            term_rows: Vec::new(),
+            qp: QpCache {
+                qp_max_iterations: sqp.qp_max_iterations,
+                ..QpCache::default()
+            },
+            qp_x: Vec::with_capacity(nu),
+        })
+    }
+
+    /// The robot this controller drives.
+    pub fn id(&self) -> RobotId {
+        self.id
+    }
+
+    /// The problem of the last solve (desired states, neighbours, obstacles).
+    pub fn problem(&self) -> &Problem {
+        &self.problem
+    }
+
+    /// The solution of the last solve (`4·N_p` torques, `u[4s + w]`).
+    pub fn solution(&self) -> &[f64] {
+        &self.previous
+    }
+
+    /// Minimises `problem`'s cost from the initial guess `u0` (projected into the torque box)
+    /// and returns the solution, its status and the number of SQP iterations. The solver's own
+    /// problem is replaced by a copy of `problem`. Used by tests and benchmarks to run the
+    /// optimizer on a recorded problem; [`Controller::solve`] is the agent's entry point.
+    /// A problem or guess of another dimension than the controller's is not solved: `u0` is
+    /// returned with [`SolveStatus::Fallback`].
+    pub fn minimize(&mut self, problem: &Problem, u0: &[f64]) -> (Vec<f64>, SolveStatus, usize) {
+        if problem.dim() != self.problem.dim() || u0.len() != self.problem.dim() {
+            return (u0.to_vec(), SolveStatus::Fallback, 0);
+        }
+        self.problem.clone_from(problem);
+        for (u, v) in self.u.iter_mut().zip(u0) {
+            *u = v.clamp(self.lower, self.upper);
+        }
+        let (outcome, iterations) = self.iterate();
+        let status = match outcome {
+            Outcome::Converged => SolveStatus::Converged,
+            Outcome::MaxIterations => SolveStatus::MaxIterations,
+            Outcome::Failed => SolveStatus::Fallback,
+        };
+        (self.u.clone(), status, iterations)
+    }
+
+    /// The seed of the solve at `step`: a SplitMix64 mix of `(seed, id, step)`.
+    fn solve_seed(&self, step: u64) -> u64 {
+        let id = splitmix64(u64::from(self.id) ^ splitmix64(step));
+        splitmix64(self.seed ^ id)
+    }
+
+    /// Rolls the model out at `self.u` with Jacobians, and fills the Gauss–Newton QP data.
+    /// Returns the working-set size.
+    fn linearize(&mut self) -> usize {
+        let n = self.problem.horizon();
+        let nu = 4 * n;
+        let integrator = self.problem.integrator();
+        let (q, r, k_coll, r_coll, k_obs, r_obs, w_t) = self.problem.weights();
+        let margin = self.settings.penalty_margin;
+        let mut x = *self.problem.initial_state();
+        self.states[0] = x;
+        for s in 0..n {
+            let torque = Torque::new(
+                self.u[4 * s],
+                self.u[4 * s + 1],
+                self.u[4 * s + 2],
+                self.u[4 * s + 3],
+            );
+            let (next, a, b) = self.lin.step(&x, &torque, integrator);
+            self.a_mats[s] = a;
+            self.b_mats[s] = b;
+            x = next;
+            self.states[s + 1] = x;
+        }
+        // Sensitivities ∂x(s+1)/∂u(t).
+        for s in 0..n {
+            for t in 0..s {
+                self.sens[s * n + t] = self.a_mats[s] * self.sens[(s - 1) * n + t];
+            }
+            self.sens[s * n + s] = self.b_mats[s];
+        }
+        self.jac.fill(0.0);
+        self.terms.clear();
+        self.term_rows.clear();
+        for s in 0..n {
+            let pose = self.states[s + 1].pose;
+            let e = self.problem.pose_error(&pose, s);
+            let scale = if s + 1 == n { 1.0 + w_t } else { 1.0 };
+            for a in 0..3 {
+                let w = (q[a] * scale).max(0.0).sqrt();
+                self.residual[3 * s + a] = w * e[a];
+                for t in 0..=s {
+                    let g = &self.sens[s * n + t];
+                    for c in 0..4 {
+                        self.jac[(3 * s + a, 4 * t + c)] = w * g[(a, c)];
+                    }
+                }
+            }
+            // Working set of penalty terms at p(k+s+1).
+            let p = pose.xy();
+            let mut add = |gain: f64, radius: f64, distance: f64, normal: Vector2<f64>| {
+                self.terms.push(Term {
+                    gain,
+                    radius,
+                    distance,
+                });
+                for t in 0..n {
+                    for c in 0..4 {
+                        let v = if t <= s {
+                            let g = &self.sens[s * n + t];
+                            normal.x * g[(0, c)] + normal.y * g[(1, c)]
+                        } else {
+                            0.0
+                        };
+                        self.term_rows.push(v);
+                    }
+                }
+            };
+            for j in 0..self.problem.neighbour_count() {
+                let d = p - self.problem.neighbour_position(s, j);
+                let dist = d.norm();
+                if dist <= r_coll + margin {
+                    let normal = if dist > 0.0 {
+                        d / dist
+                    } else {
+                        Vector2::new(1.0, 0.0)
+                    };
+                    add(k_coll, r_coll, dist, normal);
+                }
+            }
+            for o in self.problem.obstacles() {
+                let (c, normal) = clearance_and_normal(o, &p);
+                if c <= r_obs + margin {
+                    add(k_obs, r_obs, c, normal);
+                }
+            }
+        }
+        // H = 2 JᵀJ + 2R, g = 2 Jᵀ res + 2 R u.
+        self.hessian.gemm_tr(2.0, &self.jac, &self.jac, 0.0);
+        self.gradient.gemv_tr(2.0, &self.jac, &self.residual, 0.0);
+        for i in 0..nu {
+            self.hessian[(i, i)] += 2.0 * r[i % 4];
+            self.gradient[i] += 2.0 * r[i % 4] * self.u[i];
+        }
+        let m = self.terms.len();
+        debug_assert_eq!(self.term_rows.len(), m * nu);
+        let (lower, upper) = (self.lower, self.upper);
+        let data = self.qp.data_mut(nu, m);
+        debug_assert_eq!((data.n_u, data.m), (nu, m));
+        // Normalise the objective so that the largest curvature is about 1 (the QP's solution
+        // does not change; it helps clarabel's tolerances).
+        let scale = 1.0 / (0..nu).map(|i| self.hessian[(i, i)]).fold(1.0, f64::max);
+        let mut k = 0;
+        for j in 0..nu {
+            for i in 0..=j {
+                data.p.nzval[k] = self.hessian[(i, j)] * scale;
+                k += 1;
+            }
+        }
+        for i in 0..nu {
+            data.q[i] = self.gradient[i] * scale;
+            data.b[i] = upper - self.u[i];
+            data.b[nu + i] = self.u[i] - lower;
+        }
+        for (i, term) in self.terms.iter().enumerate() {
+            data.q[nu + i] = term.gain * scale;
+            data.b[2 * nu + i] = 0.0;
+            data.b[2 * nu + m + i] = term.distance - term.radius;
+        }
+        for j in 0..nu {
+            let base = j * (2 + m) + 2;
+            for i in 0..m {
+                data.a.nzval[base + i] = -self.term_rows[i * nu + j];
+            }
+        }
+        m
+    }
+
+    /// The decrease `m(0) − m(δ)` the QP model predicts for the step in `self.qp_x`.
+    fn predicted_decrease(&self, m: usize) -> f64 {
+        let nu = self.problem.dim();
+        let delta = &self.qp_x[..nu];
+        let mut quad = 0.0;
+        for j in 0..nu {
+            let mut hd = 0.0;
+            for i in 0..nu {
+                hd += self.hessian[(i, j)] * delta[i];
+            }
+            quad += 0.5 * hd * delta[j] + self.gradient[j] * delta[j];
+        }
+        let mut penalty = 0.0;
+        for i in 0..m {
+            let term = &self.terms[i];
+            let row = &self.term_rows[i * nu..(i + 1) * nu];
+            let lin: f64 = row.iter().zip(delta).map(|(g, d)| g * d).sum();
+            let before = (term.radius - term.distance).max(0.0);
+            let after = (term.radius - term.distance - lin).max(0.0);
+            penalty += term.gain * (before - after);
+        }
+        penalty - quad
+    }
+
+    /// Runs the SQP from `self.u` (inside the box).
+    fn iterate(&mut self) -> (Outcome, usize) {
+        let tol = self.settings.tolerance;
+        let nu = self.problem.dim();
+        let mut f = self.problem.cost(&self.u);
+        if !f.is_finite() {
+            return (Outcome::Failed, 0);
+        }
+        let mut accepted = 0usize;
+        for it in 0..self.settings.max_iterations {
+            let m = self.linearize();
+            if !self.qp.solve(m, &mut self.qp_x) {
+                let outcome = if accepted == 0 {
+                    Outcome::Failed
+                } else {
+                    Outcome::MaxIterations
+                };
+                return (outcome, it + 1);
+            }
+            let pred = self.predicted_decrease(m);
+            let u_norm = self.u.iter().fold(1.0_f64, |a, v| a.max(v.abs()));
+            let step_norm = self.qp_x[..nu].iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+            if pred <= tol * f.abs().max(1.0) || step_norm <= tol * u_norm {
+                return (Outcome::Converged, it + 1);
+            }
+            // Backtracking Armijo on the true cost.
+            let mut alpha = 1.0;
+            let mut found = None;
+            for _ in 0..=self.settings.max_backtracks {
+                for i in 0..nu {
+                    self.trial[i] = (self.u[i] + alpha * self.qp_x[i]).clamp(self.lower, self.upper);
+                }
+                let ft = self.problem.cost(&self.trial);
+                if ft.is_finite() && ft <= f - self.settings.armijo * alpha * pred {
+                    found = Some(ft);
+                    break;
+                }
+                alpha *= 0.5;
+            }
+            let Some(ft) = found else {
+                let outcome = if accepted == 0 {
+                    Outcome::Failed
+                } else {
+                    Outcome::Converged
+                };
+                return (outcome, it + 1);
+            };
+            std::mem::swap(&mut self.u, &mut self.trial);
+            accepted += 1;
+            let decrease = (f - ft) / f.abs().max(1.0);
+            f = ft;
+            if decrease <= tol || alpha * step_norm <= tol * u_norm {
+                return (Outcome::Converged, it + 1);
+            }
+        }
+        (Outcome::MaxIterations, self.settings.max_iterations)
+    }
+}
+
+/// SplitMix64's output function (Steele, Lea & Flood 2014).
+fn splitmix64(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+impl Controller for SqpController {
+    fn name(&self) -> &'static str {
+        "sqp"
+    }
+
+    fn solve(&mut self, obs: &Observation<'_>, plan: &mut Plan) -> SolveStats {
+        self.problem.update(obs);
+        let nu = self.problem.dim();
+        // The fallback: the previous solution shifted by one step, its last input repeated (24).
+        if self.has_previous {
+            self.fallback[..nu - 4].copy_from_slice(&self.previous[4..]);
+            self.fallback[nu - 4..].copy_from_slice(&self.previous[nu - 4..]);
+        } else {
+            self.fallback.fill(0.0);
+        }
+        if self.settings.warm_start && self.has_previous {
+            self.u.copy_from_slice(&self.fallback);
+        } else {
+            let mut rng = Xoshiro256PlusPlus::seed_from_u64(self.solve_seed(obs.step));
+            let span = self.upper - self.lower;
+            for u in &mut self.u {
+                let unit = (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
+                *u = self.lower + span * unit;
+            }
+        }
+        let (outcome, iterations) = self.iterate();
+        let status = match outcome {
+            Outcome::Converged => SolveStatus::Converged,
+            Outcome::MaxIterations => SolveStatus::MaxIterations,
+            Outcome::Failed => {
+                self.u.copy_from_slice(&self.fallback);
+                SolveStatus::Fallback
+            }
+        };
+        self.previous.copy_from_slice(&self.u);
+        self.has_previous = true;
+
+        let n = self.problem.horizon();
+        plan.controls.clear();
+        plan.controls.extend((0..n).map(|s| self.problem.torque(&self.u, s)));
+        plan.states.resize(n + 1, State::default());
+        self.problem.rollout(&self.u, &mut plan.states);
+        SolveStats {
+            status,
+            evaluations: iterations,
+            cost: self.problem.cost(&self.u),
+        }
+    }
+}
