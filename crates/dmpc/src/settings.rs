@@ -1,0 +1,149 @@
+//! Plain settings structs with the paper's values as `Default` (§4, parameter paragraph).
+//!
+//! Every struct is `serde(default, deny_unknown_fields)`, so a scenario file names only what
+//! differs from the paper. Each field's doc states its unit and default, and every value the paper
+//! does not give is marked as our choice (see `docs/paper-map.md`).
+
+use mwmr_model::Integrator;
+use serde::{Deserialize, Serialize};
+use std::fmt;
+use std::str::FromStr;
+
+/// Which controller drives the robots.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ControllerKind {
+    /// PSO-DMPC, the paper's method (§3).
+    #[default]
+    Pso,
+    /// SQP-DMPC baseline: the same problem solved by sequential quadratic programming.
+    Sqp,
+    /// PID baseline with the paper's gains.
+    Pid,
+}
+
+impl ControllerKind {
+    /// All controllers, in the order of the paper's tables' columns reversed (ours first).
+    pub const ALL: [ControllerKind; 3] = [ControllerKind::Pso, ControllerKind::Sqp, ControllerKind::Pid];
+
+    /// The lower-case name used on the command line, in TOML and in JSON.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ControllerKind::Pso => "pso",
+            ControllerKind::Sqp => "sqp",
+            ControllerKind::Pid => "pid",
+        }
+    }
+}
+
+impl fmt::Display for ControllerKind {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl FromStr for ControllerKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s.to_ascii_lowercase().as_str() {
+            "pso" => Ok(ControllerKind::Pso),
+            "sqp" => Ok(ControllerKind::Sqp),
+            "pid" => Ok(ControllerKind::Pid),
+            other => Err(format!(
+                "unknown controller `{other}`: expected one of pso, sqp, pid"
+            )),
+        }
+    }
+}
+
+/// The finite-horizon problem (26)–(33) shared by PSO-DMPC and SQP-DMPC.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct DmpcSettings {
+    /// Prediction horizon `N_p` (steps). Paper: 7.
+    pub horizon: usize,
+    /// Diagonal of `Q` on the pose error `(x, y, θ)`. Paper: `Q = 10⁵ I`.
+    pub q: [f64; 3],
+    /// Diagonal of `R` on the wheel torques. Paper: `R = I`.
+    pub r: [f64; 4],
+    /// Collision penalty gain `K_coll` (eq (32)). Paper: 10⁷.
+    pub k_coll: f64,
+    /// Safe inter-robot distance `R_coll` (m, centre to centre). Not in the paper; our choice
+    /// 0.45 m: above 0.41 m, the distance at which two 0.29 m × 0.29 m bodies can touch in the worst
+    /// orientation, and below the 0.5 m initial spacing of Tables 2 and 5.
+    pub r_coll: f64,
+    /// Obstacle penalty gain `K_obs` (eq (33)). Paper: 10⁷.
+    pub k_obs: f64,
+    /// Safe clearance `R_obs` (m) from a robot's centre to an obstacle's surface. Not in the paper;
+    /// our choice 0.3 m: the body's circumscribed radius 0.205 m plus a 0.095 m margin.
+    pub r_obs: f64,
+    /// Weight of the terminal condition (29) as a penalty: the terminal error
+    /// `‖x(k+N_p|k) − x^d(k+N_p)‖²_Q` is added this many times more (a PSO cannot hold an equality).
+    pub terminal_weight: f64,
+    /// Detection range `R_det` (m): robots farther apart do not hear each other. Paper: 5 m.
+    pub detection_range: f64,
+    /// Warm-start each solve from the previous solution shifted by one step (Algorithm 1:
+    /// "initialized by using the previous predicted optimal control trajectories"). Default true.
+    pub warm_start: bool,
+    /// The prediction model's integrator `f(·)` of (25)/(27).
+    pub integrator: Integrator,
+    /// Use the reference at each predicted step, `x_r(k + s + 1)`, in the leader's desired state
+    /// (31). The paper prints `x_r(k)` for every `s`, which makes the leader aim at where the
+    /// reference *was*; default true (the leader knows the whole reference, Assumption 1).
+    pub reference_preview: bool,
+}
+
+impl Default for DmpcSettings {
+    fn default() -> Self {
+        Self {
+            horizon: 7,
+            q: [1e5; 3],
+            r: [1.0; 4],
+            k_coll: 1e7,
+            r_coll: 0.45,
+            k_obs: 1e7,
+            r_obs: 0.3,
+            terminal_weight: 1.0,
+            detection_range: 5.0,
+            warm_start: true,
+            integrator: Integrator::default(),
+            reference_preview: true,
+        }
+    }
+}
+
+/// Where the compensator (39)–(42) runs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CompensatorRate {
+    /// Once per sampling period `t_s`, with the torque held over the period.
+    Sample,
+    /// At every plant sub-step within `t_s` (a faster inner loop on the robot).
+    #[default]
+    Substep,
+}
+
+/// The double closed-loop compensator (39)–(42).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct CompensatorSettings {
+    /// Switch; off gives `u_a = u*(k|k)`. Default on.
+    pub enabled: bool,
+    /// Diagonal of the outer-loop gain `K₁` (pose error → body velocity, 1/s). Paper: −10³ I₃.
+    pub k1: [f64; 3],
+    /// Diagonal of the inner-loop gain `K₂` (wheel-speed error → torque, N·m·s/rad). Paper: −I₄.
+    pub k2: [f64; 4],
+    /// Where it runs.
+    pub rate: CompensatorRate,
+}
+
+impl Default for CompensatorSettings {
+    fn default() -> Self {
+        Self {
+            enabled: true,
+            k1: [-1e3; 3],
+            k2: [-1.0; 4],
+            rate: CompensatorRate::default(),
+        }
+    }
+}
