@@ -1,0 +1,218 @@
+//! PSO-DMPC (paper §3.1–§3.2, Algorithms 1–2): the robot's problem (26)–(33) solved by PSO.
+//!
+//! Each solve:
+//! 1. [`Problem::update`] sets the desired states (31) from the messages (and the reference for
+//!    the leader);
+//! 2. the swarm searches the torque box `[u_min, u_max]^{4·N_p}` (28) for the minimum of
+//!    [`Problem::cost`] with the paper's 50 particles × 5 iterations;
+//! 3. the plan is the best position (saturated) and its rollout through the prediction model
+//!    (27), so `Plan::states[s] = x*(k+s|k)`.
+//!
+//! **Warm start** ([`DmpcSettings::warm_start`], default on): the previous optimum shifted by one
+//! step with its last input repeated — the assumed sequence (24) — is injected as one particle,
+//! so a solve never returns anything worse than continuing the previous plan. Off gives the
+//! paper's Algorithm 2 (every particle drawn at random in the box).
+//!
+//! **Seeding**: every solve's randomness comes from [`solve_seed`]`(run seed, robot id, step)`,
+//! a SplitMix64 mix, so a run is bit-identical whatever the number of threads and the order in
+//! which agents are solved.
+//!
+//! The swarm workspace and every buffer are allocated once in [`PsoDmpc::new`].
+
+use crate::controller::{Controller, Observation, Plan, SolveStats, SolveStatus};
+use crate::cost::Problem;
+use crate::error::DmpcError;
+use crate::messages::RobotId;
+use crate::settings::DmpcSettings;
+use mwmr_model::{RobotModel, State, Torque};
+use pso::{Pso, PsoOptions};
+
+/// SplitMix64's finaliser: a bijective 64-bit mix.
+pub fn splitmix64(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// The seed of robot `id`'s solve at `step` in a run seeded with `seed`.
+pub fn solve_seed(seed: u64, id: RobotId, step: u64) -> u64 {
+    splitmix64(splitmix64(splitmix64(seed ^ 0x5053_4F5F_444D_5043) ^ u64::from(id)) ^ step)
+}
+
+/// One robot's PSO-DMPC controller.
+#[derive(Debug)]
+pub struct PsoDmpc {
+    id: RobotId,
+    seed: u64,
+    warm_start: bool,
+    problem: Problem,
+    pso: Pso,
+    /// The previous optimum (flat, `4·N_p`); valid when `has_previous`.
+    previous: Vec<f64>,
+    has_previous: bool,
+    /// The shifted previous optimum, the warm start.
+    shifted: Vec<f64>,
+}
+
+impl PsoDmpc {
+    /// A PSO-DMPC controller for robot `id` with prediction model `model`, problem settings
+    /// `dmpc`, swarm options `options` and run seed `seed`.
+    ///
+    /// ## Errors
+    /// [`DmpcError::InvalidSetting`] for a zero horizon; [`DmpcError::Pso`] for invalid swarm
+    /// options or an empty torque box.
+    ///
+    /// ```
+    /// use dmpc::{Controller, Observation, Plan, pso_dmpc::PsoDmpc, DmpcSettings};
+    /// use dmpc::reference::Reference;
+    /// use mwmr_model::{RobotModel, RobotParams, State};
+    /// let model = RobotModel::new(RobotParams::default())?;
+    /// let mut c = PsoDmpc::new(1, model, &DmpcSettings::default(), &pso::PsoOptions::default(), 7)?;
+    /// let reference = Reference::Line { start: [0.0, 0.0], velocity: [0.5, 0.0], heading: 0.0 };
+    /// let state = State::default();
+    /// let obs = Observation { id: 1, step: 0, time: 0.0, state: &state, offset: [0.0, 0.0],
+    ///     reference: Some(&reference), inbox: &[], obstacles: &[] };
+    /// let mut plan = Plan::default();
+    /// let stats = c.solve(&obs, &mut plan);
+    /// assert_eq!(plan.controls.len(), 7);
+    /// assert_eq!(plan.states.len(), 8);
+    /// assert_eq!(stats.evaluations, 250);
+    /// # Ok::<(), Box<dyn std::error::Error>>(())
+    /// ```
+    pub fn new(
+        id: RobotId,
+        model: RobotModel,
+        dmpc: &DmpcSettings,
+        options: &PsoOptions,
+        seed: u64,
+    ) -> Result<Self, DmpcError> {
+        let (lo, hi) = (model.params().torque_min, model.params().torque_max);
+        let problem = Problem::new(model, dmpc)?;
+        let dim = problem.dim();
+        let pso = Pso::new(&vec![lo; dim], &vec![hi; dim], options.clone())?;
+        Ok(Self {
+            id,
+            seed,
+            warm_start: dmpc.warm_start,
+            problem,
+            pso,
+            previous: vec![0.0; dim],
+            has_previous: false,
+            shifted: vec![0.0; dim],
+        })
+    }
+
+    /// The problem of the last solve (desired states, neighbours, weights).
+    pub fn problem(&self) -> &Problem {
+        &self.problem
+    }
+
+    /// Fills `plan` from the flat decision `u`: saturated controls and their rollout.
+    fn write_plan(problem: &Problem, u: &[f64], plan: &mut Plan) {
+        let n = problem.horizon();
+        plan.controls.clear();
+        plan.controls.extend((0..n).map(|s| problem.torque(u, s)));
+        plan.states.clear();
+        plan.states.resize(n + 1, State::default());
+        problem.rollout(u, &mut plan.states);
+    }
+}
+
+/// `shifted[s] = previous[s + 1]`, the last input repeated: the assumed sequence (24).
+fn shift_into(previous: &[f64], shifted: &mut [f64]) {
+    let n = previous.len();
+    if n < 4 {
+        return;
+    }
+    shifted[..n - 4].copy_from_slice(&previous[4..]);
+    shifted[n - 4..].copy_from_slice(&previous[n - 4..]);
+}
+
+impl Controller for PsoDmpc {
+    fn name(&self) -> &'static str {
+        "pso"
+    }
+
+    fn solve(&mut self, obs: &Observation<'_>, plan: &mut Plan) -> SolveStats {
+        self.problem.update(obs);
+        let seed = solve_seed(self.seed, self.id, obs.step);
+        let use_warm = self.warm_start && self.has_previous;
+        if self.has_previous {
+            shift_into(&self.previous, &mut self.shifted);
+        }
+        let warm = [self.shifted.as_slice()];
+        let warm: &[&[f64]] = if use_warm { &warm } else { &[] };
+        let problem = &self.problem;
+        let objective = |u: &[f64]| problem.cost(u);
+        match self.pso.minimize(&objective, warm, seed) {
+            Ok(solution) if solution.best_cost.is_finite() => {
+                let evaluations = solution.evaluations;
+                let cost = solution.best_cost;
+                self.previous.copy_from_slice(&solution.best_position);
+                self.has_previous = true;
+                Self::write_plan(&self.problem, &self.previous, plan);
+                SolveStats {
+                    status: SolveStatus::MaxIterations,
+                    evaluations,
+                    cost,
+                }
+            }
+            // Cannot happen with valid inputs (the dimensions are fixed at construction and
+            // costs are sanitised), but a controller must always return a plan: continue the
+            // previous one, or hold zero torque.
+            _ => {
+                if self.has_previous {
+                    self.previous.copy_from_slice(&self.shifted);
+                } else {
+                    self.previous.fill(0.0);
+                }
+                self.has_previous = true;
+                Self::write_plan(&self.problem, &self.previous, plan);
+                SolveStats {
+                    status: SolveStatus::Fallback,
+                    evaluations: 0,
+                    cost: self.problem.cost(&self.previous),
+                }
+            }
+        }
+    }
+}
+
+/// The first control of a plan, or zero torque for an empty plan.
+pub fn first_control(plan: &Plan) -> Torque {
+    plan.controls.first().copied().unwrap_or_else(Torque::zeros)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shift_repeats_the_last_input() {
+        let prev: Vec<f64> = (0..12).map(f64::from).collect();
+        let mut out = vec![0.0; 12];
+        shift_into(&prev, &mut out);
+        let expect = [
+            4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0, 11.0, 8.0, 9.0, 10.0, 11.0,
+        ];
+        for (a, b) in out.iter().zip(expect) {
+            approx::assert_relative_eq!(*a, b);
+        }
+        let one = [1.0, 2.0, 3.0, 4.0];
+        let mut o = [0.0; 4];
+        shift_into(&one, &mut o);
+        for (a, b) in o.iter().zip(one) {
+            approx::assert_relative_eq!(*a, b);
+        }
+    }
+
+    #[test]
+    fn solve_seeds_differ_by_robot_and_step() {
+        let a = solve_seed(1, 1, 0);
+        assert_ne!(a, solve_seed(1, 2, 0));
+        assert_ne!(a, solve_seed(1, 1, 1));
+        assert_ne!(a, solve_seed(2, 1, 0));
+        assert_eq!(a, solve_seed(1, 1, 0));
+    }
+}

@@ -1,0 +1,475 @@
+//! The closed loop: every robot's agent, its uncertain plant, the radio between them, and the
+//! record of the run.
+//!
+//! Step `k` (time `t_k = k·t_s`, `k = 0..N_t`, `N_t = round(duration / t_s)`):
+//! 1. every robot measures its own true state `x_i(k)`;
+//! 2. every agent solves its problem from its own [`Observation`] — own state, own offset
+//!    `h_i(t_k)`, the obstacles, the messages sent at `k − 1`, and (the leader alone) the
+//!    reference — in parallel across agents (rayon); nothing reads another robot's state;
+//! 3. every agent builds its message for `k + 1`; the medium delivers it to the robots within
+//!    `R_det` of the sender by the true positions at sending time ([`crate::neighbours`]);
+//! 4. every plant ([`mwmr_model::Plant`], one per robot, seeded from `(seed, robot index)`)
+//!    advances over `t_s` in its sub-steps, with the compensator (39)–(42) computing the applied
+//!    torque at its rate.
+//!
+//! Per-agent work reads only that agent's data and all randomness is seeded per (robot, step),
+//! so the states are bit-identical for any rayon thread count. Only the timing fields differ
+//! between runs.
+
+use crate::agent::Agent;
+use crate::compensator::Compensator;
+use crate::controller::{Controller, Observation, SolveStatus};
+use crate::cost::wrap_angle;
+use crate::error::DmpcError;
+use crate::messages::{AgentMessage, RobotId};
+use crate::metrics::{RmsAccumulator, Summary, TimingStats, consensus_error, consensus_stats};
+use crate::neighbours::NeighbourGrid;
+use crate::pid::PidController;
+use crate::pso_dmpc::{PsoDmpc, splitmix64};
+use crate::scenario::{RobotSpec, Scenario, ScenarioError};
+use crate::settings::ControllerKind;
+use mwmr_model::{Plant, Pose, RobotModel, State, Torque};
+use nalgebra::Vector3;
+use rayon::prelude::*;
+use serde::Serialize;
+use std::time::Instant;
+
+/// Everything recorded in a run (shapes in the field docs; `M` robots, `N_t` steps).
+#[derive(Clone, Debug, Serialize)]
+pub struct RunRecord {
+    /// The summary figures.
+    pub summary: Summary,
+    /// Robot ids in scenario order.
+    pub robot_ids: Vec<RobotId>,
+    /// Robot-index pairs `(i, j)`, `i < j`, in order (0,1), (0,2), …, (1,2), ….
+    pub pairs: Vec<(usize, usize)>,
+    /// Sample times `t_k` (s), `[N_t + 1]`.
+    pub time: Vec<f64>,
+    /// True states, `[N_t + 1][M]`.
+    pub states: Vec<Vec<State>>,
+    /// Applied torque (after compensation and saturation), averaged over the plant sub-steps of
+    /// the period, `[N_t][M]` (N·m).
+    pub torques: Vec<Vec<Torque>>,
+    /// The tracking target `x_r(t_k) + h_i(t_k)`, `[N_t + 1][M]`.
+    pub desired: Vec<Vec<Pose>>,
+    /// Pair distances (m), `[N_t + 1][pairs]`.
+    pub distances: Vec<Vec<f64>>,
+    /// Smallest clearance to an obstacle surface (m; `+∞` without obstacles), `[N_t + 1][M]`.
+    pub clearances: Vec<Vec<f64>>,
+    /// Consensus error (53) (m²), `[N_t + 1]`.
+    pub consensus_error: Vec<f64>,
+    /// Solve wall time per agent-step (µs), `[N_t][M]`.
+    pub solve_time_us: Vec<Vec<f64>>,
+}
+
+/// Makes robot `index`'s controller from its spec and nominal model.
+pub type ControllerFactory<'a> =
+    dyn Fn(usize, &RobotSpec, RobotModel) -> Result<Box<dyn Controller>, DmpcError> + Sync + 'a;
+
+/// The controller of kind `kind` for robot `id` of `scenario`, seeded from the run `seed`.
+///
+/// ## Errors
+/// The controller's own setting errors; [`DmpcError::Scenario`] for a controller not available
+/// in this build.
+pub fn build_controller(
+    kind: ControllerKind,
+    scenario: &Scenario,
+    id: RobotId,
+    model: RobotModel,
+    seed: u64,
+) -> Result<Box<dyn Controller>, DmpcError> {
+    match kind {
+        ControllerKind::Pso => Ok(Box::new(PsoDmpc::new(
+            id,
+            model,
+            &scenario.dmpc,
+            &scenario.pso,
+            seed,
+        )?)),
+        ControllerKind::Pid => Ok(Box::new(PidController::new(
+            id,
+            model,
+            &scenario.dmpc,
+            &scenario.pid,
+        )?)),
+        ControllerKind::Sqp => Err(scenario_error(
+            "controller `sqp` is not available yet in this build".to_string(),
+        )),
+    }
+}
+
+/// Runs `scenario` with `controller` and `seed`, calling `on_step(steps done, total)` after
+/// every step.
+///
+/// ## Errors
+/// [`DmpcError::Interrupted`] when `on_step` returns false; [`DmpcError::Scenario`] /
+/// [`DmpcError::InvalidSetting`] / [`DmpcError::Model`] / [`DmpcError::Pso`] for an invalid
+/// scenario (never a panic).
+///
+/// ```
+/// use dmpc::{RobotSpec, Scenario, ControllerKind, Formation, run::run};
+/// use dmpc::reference::Reference;
+/// let scenario = Scenario {
+///     duration: 0.1,
+///     robots: vec![RobotSpec { id: 1, position: [0.0, 0.0], heading: 0.0, velocity: [0.0, 0.0],
+///                              angular_velocity: 0.0, leader: true }],
+///     formation: Formation { offsets: vec![[0.0, 0.0]], changes: vec![] },
+///     reference: Some(Reference::Line { start: [0.0, 0.0], velocity: [0.2, 0.0], heading: 0.0 }),
+///     ..Scenario::default()
+/// };
+/// let record = run(&scenario, ControllerKind::Pso, 1, &mut |_, _| true)?;
+/// assert_eq!(record.summary.steps, 4);
+/// assert_eq!(record.states.len(), 5);
+/// # Ok::<(), dmpc::DmpcError>(())
+/// ```
+pub fn run(
+    scenario: &Scenario,
+    controller: ControllerKind,
+    seed: u64,
+    on_step: &mut dyn FnMut(usize, usize) -> bool,
+) -> Result<RunRecord, DmpcError> {
+    let make = |_: usize, spec: &RobotSpec, model: RobotModel| {
+        build_controller(controller, scenario, spec.id, model, seed)
+    };
+    run_with(scenario, controller.as_str(), seed, &make, on_step)
+}
+
+fn scenario_error(message: String) -> DmpcError {
+    DmpcError::Scenario(ScenarioError::general(message))
+}
+
+/// The checks the run itself relies on.
+fn check(scenario: &Scenario) -> Result<(), DmpcError> {
+    let m = scenario.robots.len();
+    if m == 0 {
+        return Err(scenario_error(
+            "`robots`: expected at least one robot".into(),
+        ));
+    }
+    let leaders = scenario.robots.iter().filter(|r| r.leader).count();
+    if leaders != 1 {
+        return Err(scenario_error(format!(
+            "`robots`: expected exactly one leader (`leader = true`), found {leaders}"
+        )));
+    }
+    let mut ids: Vec<RobotId> = scenario.robots.iter().map(|r| r.id).collect();
+    ids.sort_unstable();
+    if ids.windows(2).any(|w| w[0] == w[1]) {
+        return Err(scenario_error("`robots`: robot ids must be unique".into()));
+    }
+    if scenario.reference.is_none() {
+        return Err(scenario_error(
+            "`reference`: expected a reference trajectory for the leader".into(),
+        ));
+    }
+    if scenario.formation.offsets.len() != m {
+        return Err(scenario_error(format!(
+            "`formation.offsets`: expected {m} offsets (one per robot), found {}",
+            scenario.formation.offsets.len()
+        )));
+    }
+    for (c, change) in scenario.formation.changes.iter().enumerate() {
+        if change.offsets.len() != m {
+            return Err(scenario_error(format!(
+                "`formation.changes[{c}].offsets`: expected {m} offsets, found {}",
+                change.offsets.len()
+            )));
+        }
+    }
+    let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+    for r in &scenario.robots {
+        if !finite(&r.position)
+            || !finite(&r.velocity)
+            || !r.heading.is_finite()
+            || !r.angular_velocity.is_finite()
+        {
+            return Err(scenario_error(format!(
+                "robot {}: initial position, heading and velocities must be finite",
+                r.id
+            )));
+        }
+    }
+    if !(scenario.duration.is_finite() && scenario.duration >= 0.0) {
+        return Err(DmpcError::InvalidSetting {
+            field: "duration",
+            expected: "a finite non-negative number of seconds",
+        });
+    }
+    Ok(())
+}
+
+struct Robot {
+    agent: Agent,
+    plant: Plant,
+    leader: bool,
+    state: State,
+    next: State,
+    inbox: Vec<AgentMessage>,
+    outbox: AgentMessage,
+    applied: Torque,
+    solve_time_us: f64,
+    fallback: bool,
+}
+
+/// As [`run`], with a caller-supplied controller per robot (`controller_name` goes into the
+/// summary). Used by tests and by anyone bringing their own [`Controller`].
+///
+/// ## Errors
+/// As [`run`], plus whatever `make` returns.
+pub fn run_with(
+    scenario: &Scenario,
+    controller_name: &str,
+    seed: u64,
+    make: &ControllerFactory<'_>,
+    on_step: &mut dyn FnMut(usize, usize) -> bool,
+) -> Result<RunRecord, DmpcError> {
+    let wall = Instant::now();
+    // Full validation (its warnings are the caller's business: `Scenario::validate`).
+    scenario.validate()?;
+    check(scenario)?;
+    let model = RobotModel::new(scenario.robot.clone())?;
+    let mut grid = NeighbourGrid::new(scenario.dmpc.detection_range)?;
+    let reference = scenario
+        .reference
+        .as_ref()
+        .ok_or_else(|| scenario_error("`reference`: missing".into()))?;
+    let t_s = model.params().sample_time;
+    let steps = scenario.steps();
+    let m = scenario.robots.len();
+    let substeps = scenario.plant.substeps.max(1);
+    let h = t_s / substeps as f64;
+
+    let mut robots = Vec::with_capacity(m);
+    for (index, spec) in scenario.robots.iter().enumerate() {
+        let controller = make(index, spec, model.clone())?;
+        let compensator = Compensator::new(model.clone(), &scenario.compensator)?;
+        let plant = Plant::new(
+            model.clone(),
+            &scenario.plant,
+            splitmix64(seed ^ splitmix64(index as u64)),
+        )?;
+        let world = Vector3::new(spec.velocity[0], spec.velocity[1], spec.angular_velocity);
+        let state = State::new(
+            Pose::new(spec.position[0], spec.position[1], spec.heading),
+            model.wheel_speeds_for_world_velocity(spec.heading, &world),
+        );
+        let mut agent = Agent::new(
+            spec.id,
+            spec.leader,
+            controller,
+            compensator,
+            model.clone(),
+            scenario.dmpc.integrator,
+            scenario.dmpc.horizon,
+        );
+        let offset = scenario.formation.offset_at(index, 0.0).unwrap_or([0.0; 2]);
+        let outbox = agent.initial_message(&state, offset);
+        robots.push(Robot {
+            agent,
+            plant,
+            leader: spec.leader,
+            state,
+            next: state,
+            inbox: Vec::new(),
+            outbox,
+            applied: Torque::zeros(),
+            solve_time_us: 0.0,
+            fallback: false,
+        });
+    }
+
+    let pairs: Vec<(usize, usize)> = (0..m)
+        .flat_map(|i| (i + 1..m).map(move |j| (i, j)))
+        .collect();
+    let mut record = RunRecord {
+        summary: Summary {
+            scenario: scenario.name.clone(),
+            controller: controller_name.to_string(),
+            seed,
+            robots: m,
+            steps,
+            rms: Default::default(),
+            consensus_error: Default::default(),
+            min_robot_distance: None,
+            min_obstacle_clearance: None,
+            safety_violations: 0,
+            solver_fallbacks: 0,
+            solve_time_us: TimingStats::default(),
+            wall_time_s: 0.0,
+        },
+        robot_ids: scenario.robots.iter().map(|r| r.id).collect(),
+        pairs,
+        time: Vec::with_capacity(steps + 1),
+        states: Vec::with_capacity(steps + 1),
+        torques: Vec::with_capacity(steps),
+        desired: Vec::with_capacity(steps + 1),
+        distances: Vec::with_capacity(steps + 1),
+        clearances: Vec::with_capacity(steps + 1),
+        consensus_error: Vec::with_capacity(steps + 1),
+        solve_time_us: Vec::with_capacity(steps),
+    };
+    let mut rms = RmsAccumulator::default();
+    let mut positions = vec![[0.0; 2]; m];
+    let mut offsets = vec![[0.0; 2]; m];
+    let mut adjacency: Vec<Vec<usize>> = vec![Vec::new(); m];
+    let (r_coll, r_obs) = (scenario.dmpc.r_coll, scenario.dmpc.r_obs);
+
+    for k in 0..=steps {
+        let t = k as f64 * t_s;
+        // Sample k: true positions, the R_det graph, and the record.
+        for (i, r) in robots.iter().enumerate() {
+            positions[i] = [r.state.pose.x, r.state.pose.y];
+            offsets[i] = scenario.formation.offset_at(i, t).unwrap_or([0.0; 2]);
+        }
+        grid.rebuild(&positions);
+        for (i, adj) in adjacency.iter_mut().enumerate() {
+            grid.neighbours_into(i, &positions, adj);
+        }
+        record_sample(
+            &mut record,
+            &mut rms,
+            scenario,
+            reference,
+            &robots,
+            &positions,
+            &offsets,
+            &adjacency,
+            t,
+            r_coll,
+            r_obs,
+        );
+        // The k = 0 announcements are delivered by the positions x(0).
+        if k == 0 {
+            deliver(&mut robots, &adjacency);
+        }
+        if k == steps {
+            break;
+        }
+
+        let obstacles = scenario.obstacles.as_slice();
+        let offsets_ref = &offsets;
+        robots.par_iter_mut().enumerate().for_each(|(i, r)| {
+            let obs = Observation {
+                id: r.agent.id(),
+                step: k as u64,
+                time: t,
+                state: &r.state,
+                offset: offsets_ref[i],
+                reference: if r.leader { Some(reference) } else { None },
+                inbox: &r.inbox,
+                obstacles,
+            };
+            let out = r.agent.step(&obs);
+            r.solve_time_us = out.solve_time_us;
+            r.fallback = out.stats.status == SolveStatus::Fallback;
+            r.outbox = r.agent.outgoing(k as u64 + 1);
+            let mut x = r.state;
+            let mut sum = Torque::zeros();
+            for j in 0..substeps {
+                let u = r.agent.torque(&x, j as f64 / substeps as f64);
+                sum += u;
+                x = r.plant.advance(&x, &u, t + j as f64 * h, h);
+            }
+            r.applied = sum / substeps as f64;
+            r.next = x;
+        });
+        // Messages sent at the end of step k, delivered by the positions x(k) (this sample's
+        // graph), read at step k + 1.
+        deliver(&mut robots, &adjacency);
+
+        record
+            .torques
+            .push(robots.iter().map(|r| r.applied).collect());
+        record
+            .solve_time_us
+            .push(robots.iter().map(|r| r.solve_time_us).collect());
+        record.summary.solver_fallbacks += robots.iter().filter(|r| r.fallback).count();
+        for r in &mut robots {
+            r.state = r.next;
+        }
+        if !on_step(k + 1, steps) {
+            return Err(DmpcError::Interrupted);
+        }
+    }
+
+    record.summary.rms = rms.rms();
+    record.summary.consensus_error = consensus_stats(&record.consensus_error);
+    let mut times: Vec<f64> = record.solve_time_us.iter().flatten().copied().collect();
+    record.summary.solve_time_us = TimingStats::from_samples(&mut times);
+    record.summary.wall_time_s = wall.elapsed().as_secs_f64();
+    Ok(record)
+}
+
+/// Fills every robot's inbox with its neighbours' outboxes (neighbours in index order).
+fn deliver(robots: &mut [Robot], adjacency: &[Vec<usize>]) {
+    for i in 0..robots.len() {
+        let mut inbox = std::mem::take(&mut robots[i].inbox);
+        inbox.clear();
+        inbox.extend(adjacency[i].iter().map(|&j| robots[j].outbox.clone()));
+        robots[i].inbox = inbox;
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn record_sample(
+    record: &mut RunRecord,
+    rms: &mut RmsAccumulator,
+    scenario: &Scenario,
+    reference: &crate::reference::Reference,
+    robots: &[Robot],
+    positions: &[[f64; 2]],
+    offsets: &[[f64; 2]],
+    adjacency: &[Vec<usize>],
+    t: f64,
+    r_coll: f64,
+    r_obs: f64,
+) {
+    let r = reference.pose(t);
+    let mut desired = Vec::with_capacity(robots.len());
+    let mut clearances = Vec::with_capacity(robots.len());
+    for (i, robot) in robots.iter().enumerate() {
+        let d = Pose::new(r.x + offsets[i][0], r.y + offsets[i][1], r.z);
+        let x = &robot.state.pose;
+        rms.add([x.x - d.x, x.y - d.y, wrap_angle(x.z - d.z)]);
+        desired.push(d);
+        let p = nalgebra::Vector2::new(positions[i][0], positions[i][1]);
+        let mut min_c = f64::INFINITY;
+        for o in &scenario.obstacles {
+            let c = o.clearance(&p);
+            if c < r_obs {
+                record.summary.safety_violations += 1;
+            }
+            min_c = min_c.min(c);
+        }
+        if !scenario.obstacles.is_empty() {
+            let best = record
+                .summary
+                .min_obstacle_clearance
+                .map_or(min_c, |v| v.min(min_c));
+            record.summary.min_obstacle_clearance = Some(best);
+        }
+        clearances.push(min_c);
+    }
+    let mut distances = Vec::with_capacity(record.pairs.len());
+    for &(i, j) in &record.pairs {
+        let d = ((positions[i][0] - positions[j][0]).powi(2)
+            + (positions[i][1] - positions[j][1]).powi(2))
+        .sqrt();
+        if d < r_coll {
+            record.summary.safety_violations += 1;
+        }
+        let best = record.summary.min_robot_distance.map_or(d, |v| v.min(d));
+        record.summary.min_robot_distance = Some(best);
+        distances.push(d);
+    }
+    record.time.push(t);
+    record.states.push(robots.iter().map(|r| r.state).collect());
+    record.desired.push(desired);
+    record.clearances.push(clearances);
+    record.distances.push(distances);
+    record
+        .consensus_error
+        .push(consensus_error(positions, offsets, |i| {
+            adjacency[i].as_slice()
+        }));
+}

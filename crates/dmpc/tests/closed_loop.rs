@@ -1,0 +1,121 @@
+//! Closed-loop behaviour of PSO-DMPC: tracking, formation by consensus, collision avoidance.
+//! Short runs with few robots; the bounds are physical facts about the task (distances in metres),
+//! not values copied from a previous run.
+
+mod common;
+
+use common::{exact_plant, lone_leader, position_rms_after, robot};
+use dmpc::reference::Reference;
+use dmpc::{ControllerKind, Formation, Scenario, run};
+use std::f64::consts::FRAC_PI_2;
+
+fn go(s: &Scenario) -> dmpc::RunRecord {
+    run(s, ControllerKind::Pso, 3, &mut |_, _| true).expect("scenario is valid")
+}
+
+#[test]
+fn lone_leader_tracks_a_line() {
+    // 0.5 m/s along a diagonal, heading π/4 held; RMS position error after a 1 s transient
+    // below 5 cm (the robot moves 1.25 cm per step).
+    let r = Reference::Line {
+        start: [0.0, 0.0],
+        velocity: [0.3, 0.4],
+        heading: std::f64::consts::FRAC_PI_4,
+    };
+    let rec = go(&lone_leader(r, 4.0));
+    let rms = position_rms_after(&rec, 1.0);
+    assert!(rms < 0.05, "RMS after transient {rms} m");
+    let last = rec.states.last().expect("states")[0];
+    let target = rec.desired.last().expect("desired")[0];
+    assert!(
+        (last.pose.z - target.z).abs() < 0.05,
+        "heading {} vs {}",
+        last.pose.z,
+        target.z
+    );
+}
+
+#[test]
+fn lone_leader_tracks_a_circle() {
+    // Radius 2 m at 0.25 rad/s (0.5 m/s), heading along the tangent.
+    let r = Reference::Circle {
+        center: [0.0, 0.0],
+        radius: 2.0,
+        angular_rate: 0.25,
+        phase: 0.0,
+        heading_offset: FRAC_PI_2,
+    };
+    let rec = go(&lone_leader(r, 4.0));
+    let rms = position_rms_after(&rec, 1.0);
+    assert!(rms < 0.05, "RMS after transient {rms} m");
+}
+
+#[test]
+fn followers_that_never_see_the_reference_reach_the_formation() {
+    // Leader on a line; two followers start 0.4–0.6 m off their slots and only hear messages.
+    let offsets = vec![[0.0, 0.0], [-0.7, 0.5], [-0.7, -0.5]];
+    let s = Scenario {
+        name: "triangle".into(),
+        duration: 6.0,
+        robots: vec![
+            robot(1, [0.0, 0.0], 0.0, true),
+            robot(2, [-1.2, 0.9], 0.0, false),
+            robot(3, [-1.0, -1.0], 0.0, false),
+        ],
+        formation: Formation {
+            offsets: offsets.clone(),
+            changes: vec![],
+        },
+        reference: Some(Reference::Line {
+            start: [0.0, 0.0],
+            velocity: [0.3, 0.0],
+            heading: 0.0,
+        }),
+        plant: exact_plant(),
+        ..Scenario::default()
+    };
+    let rec = go(&s);
+    assert!(rec.consensus_error[0] > 0.1, "starts out of formation");
+    let last = rec.states.last().expect("states");
+    for i in 1..3 {
+        let rel = [
+            last[i].pose.x - last[0].pose.x,
+            last[i].pose.y - last[0].pose.y,
+        ];
+        let want = [offsets[i][0], offsets[i][1]];
+        let err = ((rel[0] - want[0]).powi(2) + (rel[1] - want[1]).powi(2)).sqrt();
+        assert!(err < 0.05, "follower {i} is {err} m from its slot");
+    }
+    assert!(*rec.consensus_error.last().expect("series") < 0.01);
+}
+
+#[test]
+fn head_on_crossing_keeps_the_safe_distance() {
+    // The follower's slot is 1 m behind the leader, but it starts 4 m ahead of it: the two
+    // drive straight at each other and must pass at no less than R_coll = 0.45 m.
+    let s = Scenario {
+        name: "head-on".into(),
+        duration: 8.0,
+        robots: vec![
+            robot(1, [-2.0, 0.0], 0.0, true),
+            robot(2, [2.0, 0.02], 0.0, false),
+        ],
+        formation: Formation {
+            offsets: vec![[0.0, 0.0], [-1.0, 0.0]],
+            changes: vec![],
+        },
+        reference: Some(Reference::Line {
+            start: [-2.0, 0.0],
+            velocity: [0.4, 0.0],
+            heading: 0.0,
+        }),
+        plant: exact_plant(),
+        ..Scenario::default()
+    };
+    let rec = go(&s);
+    let min = rec.summary.min_robot_distance.expect("two robots");
+    assert!(min >= s.dmpc.r_coll, "closest approach {min} m");
+    // They did pass: the follower ends behind the leader.
+    let last = rec.states.last().expect("states");
+    assert!(last[1].pose.x < last[0].pose.x, "follower did not pass");
+}
