@@ -8,13 +8,14 @@
 //! 1. **Desired state** `x^d(k+1)` from (19)/(31): [`Problem::update`]'s desired pose at `s = 0`
 //!    (neighbours' assumed states at `k+1` plus offsets, and for the leader the reference).
 //! 2. **PID on the world-frame pose error** `e = x^d − x` (heading wrapped):
-//!    `v = K_p e + K_i ∫e dt + K_d ė_f`, a world-frame velocity command `(ẋ, ẏ, θ̇)`.
+//!    `v = K_p e + K_i ∫e dt + K_d ė_f`, a world-frame velocity command `(ẋ, ẏ, θ̇)`, limited
+//!    to [`PidSettings::max_speed`] and [`PidSettings::max_turn_rate`].
 //!    * *Derivative filtering*: `ė_f` is the backward difference of `e` through a first-order
 //!      low-pass with time constant [`PidSettings::derivative_time_constant`]
 //!      (`ė_f ← ė_f + t_s/(τ_d + t_s)·((e − e_prev)/t_s − ė_f)`); it is reset (not differenced)
 //!      at the first step and after a gap in the step index, so the start does not kick.
-//!    * *Anti-windup*: conditional integration — an axis integrates only while the torque was not
-//!      saturated at the previous step, or when integrating shrinks its integral; and every axis
+//!    * *Anti-windup*: conditional integration — an axis integrates only while neither the torque
+//!      nor the velocity command was saturated at the previous step, or when integrating shrinks its integral; and every axis
 //!      is clamped to `±`[`PidSettings::integral_limit`].
 //! 3. **Potential field** added to `v` (Khatib's FIRAS gradient): every obstacle with clearance
 //!    `ρ` (to its surface) below the influence distance `ρ₀` pushes along the outward normal with
@@ -58,6 +59,12 @@ pub struct PidSettings {
     /// Conditional integration while the torque is saturated (anti-windup). Default true; off
     /// integrates always (still clamped by `integral_limit`).
     pub anti_windup: bool,
+    /// Limit on the translational speed of the PID's velocity command (m/s), applied before the
+    /// potential field is added. Default 2.0 (the paper's formations move at √2 m/s). Without it
+    /// `K_p = 15` commands 75 m/s for a 5 m error and the robot overshoots by metres.
+    pub max_speed: f64,
+    /// Limit on the turn rate of the PID's velocity command (rad/s). Default π.
+    pub max_turn_rate: f64,
     /// Time constant `τ_w` of the wheel-speed loop (s). Default 0.025 (one sampling period:
     /// dead-beat on the nominal model).
     pub wheel_time_constant: f64,
@@ -82,6 +89,8 @@ impl Default for PidSettings {
             derivative_time_constant: 0.05,
             integral_limit: 1.0,
             anti_windup: true,
+            max_speed: 2.0,
+            max_turn_rate: std::f64::consts::PI,
             wheel_time_constant: 0.025,
             obstacle_gain: 0.5,
             obstacle_influence: 0.8,
@@ -99,7 +108,17 @@ impl PidSettings {
     pub fn validate(&self) -> Result<(), DmpcError> {
         let nonneg = |v: f64| v.is_finite() && v >= 0.0;
         let pos = |v: f64| v.is_finite() && v > 0.0;
-        let checks: [(&'static str, bool, &'static str); 10] = [
+        let checks: [(&'static str, bool, &'static str); 12] = [
+            (
+                "pid.max_speed",
+                pos(self.max_speed),
+                "a finite speed > 0 (m/s)",
+            ),
+            (
+                "pid.max_turn_rate",
+                pos(self.max_turn_rate),
+                "a finite rate > 0 (rad/s)",
+            ),
             ("pid.kp", nonneg(self.kp), "a finite gain ≥ 0"),
             ("pid.ki", nonneg(self.ki), "a finite gain ≥ 0"),
             ("pid.kd", nonneg(self.kd), "a finite gain ≥ 0"),
@@ -298,8 +317,8 @@ impl Controller for PidController {
                 // Conditional integration: hold the integral while saturated unless it unwinds.
                 let step = e[a] * ts;
                 if !(s.anti_windup && self.saturated) || step * self.integral[a] < 0.0 {
-                    self.integral[a] = (self.integral[a] + step)
-                        .clamp(-s.integral_limit, s.integral_limit);
+                    self.integral[a] =
+                        (self.integral[a] + step).clamp(-s.integral_limit, s.integral_limit);
                 }
             }
         } else {
@@ -309,6 +328,19 @@ impl Controller for PidController {
         self.previous_step = Some(obs.step);
 
         let mut v = e * s.kp + self.integral * s.ki + self.derivative * s.kd;
+        // Command limits: a clamped command counts as saturation for the anti-windup.
+        let speed = v.xy().norm();
+        let mut clamped = false;
+        if speed > s.max_speed {
+            let k = s.max_speed / speed;
+            v.x *= k;
+            v.y *= k;
+            clamped = true;
+        }
+        if v.z.abs() > s.max_turn_rate {
+            v.z = s.max_turn_rate.copysign(v.z);
+            clamped = true;
+        }
         let push = self.repulsion(&x.pose.xy());
         v.x += push.x;
         v.y += push.y;
@@ -318,7 +350,7 @@ impl Controller for PidController {
         let raw = self.wheel_loop(&x.wheel_speeds, &q_cmd);
         let u = self.model.saturate(&raw);
         // A NaN command counts as saturated so that it cannot wind the integral up either.
-        self.saturated = (0..4).any(|w| raw[w].is_nan() || (raw[w] - u[w]).abs() > 0.0);
+        self.saturated = clamped || (0..4).any(|w| raw[w].is_nan() || (raw[w] - u[w]).abs() > 0.0);
         let u = if u.iter().all(|c| c.is_finite()) {
             u
         } else {

@@ -86,7 +86,9 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
-use mwmr_model::nalgebra::{DMatrix, DVector, Matrix3, Matrix4, SMatrix, Vector2, Vector3, Vector4};
+use mwmr_model::nalgebra::{
+    DMatrix, DVector, Matrix3, Matrix4, SMatrix, Vector2, Vector3, Vector4,
+};
 use mwmr_model::{Integrator, RobotModel, State, Torque, rotation, rotation_derivative};
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -276,7 +278,8 @@ impl Linearization {
         let dt_jp = rotation_derivative(theta) * self.model.jacobian_pinv() * h;
         let mut a = StateJacobian::zeros();
         let mut b = InputJacobian::zeros();
-        a.fixed_view_mut::<3, 3>(0, 0).copy_from(&Matrix3::identity());
+        a.fixed_view_mut::<3, 3>(0, 0)
+            .copy_from(&Matrix3::identity());
         a.fixed_view_mut::<4, 4>(3, 3).copy_from(&dv_dq);
         b.fixed_view_mut::<4, 4>(3, 0).copy_from(&dv_du);
         let moving = match integrator {
@@ -457,12 +460,11 @@ impl QpCache {
                 continue;
             };
             let ran = catch_unwind(AssertUnwindSafe(|| s.solver.solve())).is_ok();
-            let ok = ran
-                && matches!(
+            let ok =
+                ran && matches!(
                     s.solver.solution.status,
                     SolverStatus::Solved | SolverStatus::AlmostSolved
-                )
-                && s.solver.solution.x.iter().all(|v| v.is_finite());
+                ) && s.solver.solution.x.iter().all(|v| v.is_finite());
             if ok {
                 x.clear();
                 x.extend_from_slice(&s.solver.solution.x);
@@ -807,7 +809,8 @@ impl SqpController {
             let mut found = None;
             for _ in 0..=self.settings.max_backtracks {
                 for i in 0..nu {
-                    self.trial[i] = (self.u[i] + alpha * self.qp_x[i]).clamp(self.lower, self.upper);
+                    self.trial[i] =
+                        (self.u[i] + alpha * self.qp_x[i]).clamp(self.lower, self.upper);
                 }
                 let ft = self.problem.cost(&self.trial);
                 if ft.is_finite() && ft <= f - self.settings.armijo * alpha * pred {
@@ -883,7 +886,8 @@ impl Controller for SqpController {
 
         let n = self.problem.horizon();
         plan.controls.clear();
-        plan.controls.extend((0..n).map(|s| self.problem.torque(&self.u, s)));
+        plan.controls
+            .extend((0..n).map(|s| self.problem.torque(&self.u, s)));
         plan.states.resize(n + 1, State::default());
         self.problem.rollout(&self.u, &mut plan.states);
         SolveStats {

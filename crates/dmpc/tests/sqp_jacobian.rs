@@ -27,8 +27,12 @@ fn check(state: State, torque: Torque, integrator: Integrator) {
         let mut xm = x0;
         xp[col] += H;
         xm[col] -= H;
-        let fp = m.predict(&State::from_array(xp), &torque, integrator).to_array();
-        let fm = m.predict(&State::from_array(xm), &torque, integrator).to_array();
+        let fp = m
+            .predict(&State::from_array(xp), &torque, integrator)
+            .to_array();
+        let fm = m
+            .predict(&State::from_array(xm), &torque, integrator)
+            .to_array();
         let fd: Vec<f64> = (0..7).map(|r| (fp[r] - fm[r]) / (2.0 * H)).collect();
         let scale = fd.iter().fold(1e-9_f64, |s, v| s.max(v.abs()));
         for (r, v) in fd.iter().enumerate() {
@@ -63,9 +67,18 @@ const BOTH: [Integrator; 2] = [Integrator::ExplicitEuler, Integrator::SemiImplic
 #[test]
 fn jacobians_match_central_differences_while_moving() {
     let states = [
-        State::new(Pose::new(1.0, 2.0, 0.7), WheelSpeeds::new(20.0, 25.0, 18.0, 30.0)),
-        State::new(Pose::new(-3.0, 0.5, -2.4), WheelSpeeds::new(-12.0, 7.0, 9.0, -15.0)),
-        State::new(Pose::new(0.0, 0.0, 3.0), WheelSpeeds::new(5.0, -5.0, 5.0, -5.0)),
+        State::new(
+            Pose::new(1.0, 2.0, 0.7),
+            WheelSpeeds::new(20.0, 25.0, 18.0, 30.0),
+        ),
+        State::new(
+            Pose::new(-3.0, 0.5, -2.4),
+            WheelSpeeds::new(-12.0, 7.0, 9.0, -15.0),
+        ),
+        State::new(
+            Pose::new(0.0, 0.0, 3.0),
+            WheelSpeeds::new(5.0, -5.0, 5.0, -5.0),
+        ),
     ];
     let torques = [
         Torque::new(1.0, -0.5, 2.0, 0.3),
@@ -87,7 +100,10 @@ fn jacobians_match_central_differences_with_a_wheel_held_by_stiction() {
     // (f R_w = 0.0245 N·m) keeps that wheel at zero: its row of ∂q̇⁺ must be zero, and the
     // others follow the reduced block (M_FF)⁻¹.
     let m = model();
-    let state = State::new(Pose::new(0.3, -0.2, 0.4), WheelSpeeds::new(4.0, 3.0, 0.0, 5.0));
+    let state = State::new(
+        Pose::new(0.3, -0.2, 0.4),
+        WheelSpeeds::new(4.0, 3.0, 0.0, 5.0),
+    );
     for integrator in BOTH {
         // Find a torque on wheel 3 well inside the set that holds it (the set is ~0.05 N·m wide).
         let held = |u3: f64| {
@@ -112,7 +128,11 @@ fn jacobians_match_central_differences_with_a_wheel_held_by_stiction() {
 fn saturated_torque_has_no_effect() {
     let lin = Linearization::new(model());
     let state = State::new(Pose::new(0.0, 0.0, 0.1), WheelSpeeds::repeat(10.0));
-    let (_, _, b) = lin.step(&state, &Torque::new(9.0, 1.0, 1.0, 1.0), Integrator::SemiImplicitEuler);
+    let (_, _, b) = lin.step(
+        &state,
+        &Torque::new(9.0, 1.0, 1.0, 1.0),
+        Integrator::SemiImplicitEuler,
+    );
     assert!(b.column(0).iter().all(|v| v.abs() <= 0.0));
     assert!(b.column(1).iter().any(|v| v.abs() > 0.0));
 }
