@@ -8,7 +8,7 @@
 //!
 //! **Integration.** [`Plant::step`] covers one sampling period `t_s` with `substeps` classical
 //! Runge–Kutta (RK4) steps under a zero-order-hold torque (saturated first). RK4 is fourth
-//! order where the friction signs do not change. When a wheel's speed changes sign within a
+//! order where the friction signs do not change. When a wheel with static friction changes sign within a
 //! sub-step, in the final value or in any Runge–Kutta stage (static friction is discontinuous
 //! there), the sub-step is redone with the implicit
 //! friction impulse of the friction module (first order, exact stiction, no chatter), so that a
@@ -213,7 +213,11 @@ impl Plant {
         };
         // A sign change of a wheel in any stage means the friction discontinuity lies inside
         // the sub-step, where RK4 averages the two signs and loses both order and stiction.
-        let flips = |s: &State| (0..4).any(|i| state.wheel_speeds[i] * s.wheel_speeds[i] < 0.0);
+        let flips = |s: &State| {
+            (0..4).any(|i| {
+                self.wheels.friction[i] > 0.0 && state.wheel_speeds[i] * s.wheel_speeds[i] < 0.0
+            })
+        };
         let k1 = self.derivative(state, &u, t);
         let s2 = add(state, &k1, 0.5 * dt);
         let k2 = self.derivative(&s2, &u, t + 0.5 * dt);
