@@ -11,55 +11,56 @@
 //! `total − evaluations × objective time / threads` (parallel, against ideal scaling),
 //!
 //! per particle update and as a fraction of the objective's time, then criterion measures the
-//! solves with throughput in evaluations per second.
+//! solves with throughput in evaluations per second. Sphere (a few ns) makes the subtraction
+//! nearly exact: its row is the optimiser's own cost almost alone.
 
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
 use criterion::{BenchmarkId, Criterion, Throughput};
-use pso::test_functions::rastrigin;
+use pso::test_functions::{rastrigin, sphere};
 use pso::{GbestUpdate, Objective, Pso, PsoOptions};
 
 const D: usize = 28;
 
-/// ≈ 200 ns of work that the compiler cannot elide or vectorise away.
+/// ≈ 200 ns of work that the compiler cannot elide or vectorise away: a dependent chain of
+/// `steps` add-multiply pairs over `x` (a few ns per step, so the calibration is fine-grained).
 struct Synthetic {
-    rounds: usize,
+    steps: usize,
 }
 
 impl Objective for Synthetic {
     fn cost(&self, x: &[f64]) -> f64 {
         let mut acc = 0.0;
-        for _ in 0..black_box(self.rounds) {
-            for &v in x {
-                acc = (acc + v) * 0.999_999_9;
-            }
+        for &v in x.iter().cycle().take(black_box(self.steps)) {
+            acc = (acc + v) * 0.999_999_9;
         }
         acc * acc
     }
 }
 
-/// Mean time of one `objective` call over rows spread through the box.
+/// Mean time of one `objective` call over `points`: every position a real 50 × 100 solve
+/// evaluated (5000 distinct rows, so branch predictors cannot learn them, as they could a
+/// small set; Rastrigin's `cos` is markedly data-dependent). Fastest of 20 passes.
 fn objective_time<O: Objective + ?Sized>(objective: &O, points: &[f64]) -> Duration {
-    let calls_per_pass = points.len() / D;
+    let calls = points.len() / D;
     let mut best = Duration::MAX;
     for _ in 0..20 {
         let start = Instant::now();
-        for _ in 0..200 {
-            for row in points.chunks_exact(D) {
-                black_box(objective.cost(black_box(row)));
-            }
+        for row in points.chunks_exact(D) {
+            black_box(objective.cost(black_box(row)));
         }
-        best = best.min(start.elapsed() / (200 * calls_per_pass) as u32);
+        best = best.min(start.elapsed() / calls as u32);
     }
     best
 }
 
 fn calibrate(points: &[f64]) -> Synthetic {
-    let mut s = Synthetic { rounds: 1 };
-    let t1 = objective_time(&s, points).as_secs_f64();
-    s.rounds = ((200e-9 / t1).round() as usize).max(1);
-    s
+    let probe = Synthetic { steps: 2000 };
+    let per_step = objective_time(&probe, points).as_secs_f64() / 2000.0;
+    Synthetic {
+        steps: ((200e-9 / per_step).round() as usize).max(1),
+    }
 }
 
 fn options(iterations: usize, parallel: bool, update: GbestUpdate) -> PsoOptions {
@@ -71,7 +72,8 @@ fn options(iterations: usize, parallel: bool, update: GbestUpdate) -> PsoOptions
     }
 }
 
-/// Median wall time of one solve.
+/// Wall time of one solve: the fastest of 31 batches, the figure least disturbed by other
+/// work on the machine (the objective's time is taken the same way).
 fn solve_time<O: Objective + ?Sized>(pso: &mut Pso, objective: &O) -> Duration {
     let reps = (20_000 / (pso.options().particles * pso.options().iterations)).max(5);
     let mut samples: Vec<Duration> = (0..31)
@@ -83,8 +85,7 @@ fn solve_time<O: Objective + ?Sized>(pso: &mut Pso, objective: &O) -> Duration {
             start.elapsed() / reps as u32
         })
         .collect();
-    samples.sort();
-    samples[samples.len() / 2]
+    samples.into_iter().min().unwrap_or_default()
 }
 
 fn overhead_report(objectives: &[(&str, &dyn Objective)], points: &[f64]) {
@@ -168,19 +169,19 @@ fn main() {
     )
     .expect("valid options");
     let mut points = Vec::new();
-    let mut record = |x: &[f64]| {
-        points.extend_from_slice(x);
-        0.0
-    };
-    // The batch path hands out the whole initial swarm at once.
-    let mut grab = |p: &[f64], _d: usize, c: &mut [f64]| {
-        record(p);
-        c.fill(0.0);
+    let mut grab = |p: &[f64], d: usize, c: &mut [f64]| {
+        points.extend_from_slice(p);
+        for (row, c) in p.chunks_exact(d).zip(c) {
+            *c = rastrigin(row);
+        }
     };
     let _ = pso.minimize_batch(&mut grab, &[], 99);
     let synthetic = calibrate(&points);
-    let objectives: [(&str, &dyn Objective); 2] =
-        [("rastrigin", &rastrigin), ("synthetic_200ns", &synthetic)];
+    let objectives: [(&str, &dyn Objective); 3] = [
+        ("sphere", &sphere),
+        ("rastrigin", &rastrigin),
+        ("synthetic_200ns", &synthetic),
+    ];
     overhead_report(&objectives, &points);
 
     let mut c = Criterion::default().configure_from_args();
