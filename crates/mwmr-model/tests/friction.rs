@@ -24,7 +24,9 @@ fn plant(mode: UncertaintyMode) -> Plant {
 }
 
 /// Each step function advances one `t_s` under a constant torque.
-fn steppers() -> Vec<(&'static str, Box<dyn Fn(&State, &Torque, f64) -> State>)> {
+type Stepper = Box<dyn Fn(&State, &Torque, f64) -> State>;
+
+fn steppers() -> Vec<(&'static str, Stepper)> {
     let m = model();
     let m2 = m.clone();
     let p = plant(UncertaintyMode::None);

@@ -113,9 +113,10 @@ fn the_disturbance_varies_in_time() {
 fn mode_none_is_the_nominal_model() {
     let p = Plant::new(model(), &settings(UncertaintyMode::None), 5).unwrap();
     assert_eq!(p.delta_mass(), &Matrix4::zeros());
-    assert_eq!(p.delta_kinematics().amax(), 0.0);
-    assert_eq!(p.delta_friction().amax(), 0.0);
-    assert_eq!(p.disturbance(0.7).amax(), 0.0);
+    // exact zeros are the contract here
+    assert!(p.delta_kinematics().iter().all(|&d| d == 0.0));
+    assert!(p.delta_friction().iter().all(|&d| d == 0.0));
+    assert_eq!(p.disturbance(0.7), Torque::zeros());
     // and its step is the RK4 solution of the nominal model: close to fine semi-implicit Euler
     let s0 = State::new(Default::default(), WheelSpeeds::new(5.0, 6.0, 7.0, 8.0));
     let u = Torque::new(0.4, 0.3, 0.2, 0.1);
