@@ -224,7 +224,8 @@ impl Scenario {
     /// assert_eq!(s.robots.len(), 2);
     /// assert_eq!(s.dmpc.horizon, 7); // the paper's value by default
     /// let err = Scenario::from_toml_str(&text.replace("heading = 0.0\nleader", "heading = \"x\"\nleader"), "two.toml").unwrap_err();
-    /// assert!(err.message.starts_with("two.toml:5:"), "{}", err.message);
+    /// assert!(err.message.starts_with("two.toml:6:"), "{}", err.message);
+    /// assert_eq!(err.field(), Some("robots[0].heading"));
     /// ```
     ///
     /// # Errors
@@ -284,7 +285,7 @@ impl Scenario {
     /// Number of sampling steps of the run, `round(duration / t_s)`.
     pub fn steps(&self) -> usize {
         let n = (self.duration / self.robot.sample_time).round();
-        if n.is_finite() && n >= 0.0 && n <= MAX_STEPS {
+        if (0.0..=MAX_STEPS).contains(&n) {
             n as usize
         } else {
             0
@@ -330,13 +331,13 @@ impl Scenario {
         self.validate_formation(&mut warnings)?;
         self.validate_reference(&mut warnings)?;
         self.validate_obstacles(&mut warnings)?;
-        if let Some(t) = self.paper_table {
-            if !matches!(t, 4 | 7 | 10) {
-                return Err(ScenarioError::at_field(
-                    "paper_table",
-                    format!("4, 7 or 10 (the paper's RMS tables), found {t}"),
-                ));
-            }
+        if let Some(t) = self.paper_table
+            && !matches!(t, 4 | 7 | 10)
+        {
+            return Err(ScenarioError::at_field(
+                "paper_table",
+                format!("4, 7 or 10 (the paper's RMS tables), found {t}"),
+            ));
         }
         self.check_connectivity(&mut warnings);
         Ok(warnings)
@@ -638,12 +639,10 @@ impl Scenario {
         reached[leader] = true;
         let mut queue = vec![leader];
         while let Some(i) = queue.pop() {
-            for j in 0..n {
-                if !reached[j]
-                    && dist(self.robots[i].position, self.robots[j].position)
-                        <= self.dmpc.detection_range
-                {
-                    reached[j] = true;
+            let pi = self.robots[i].position;
+            for (j, seen) in reached.iter_mut().enumerate() {
+                if !*seen && dist(pi, self.robots[j].position) <= self.dmpc.detection_range {
+                    *seen = true;
                     queue.push(j);
                 }
             }
