@@ -76,7 +76,7 @@ fn options(iterations: usize, parallel: bool, update: GbestUpdate) -> PsoOptions
 /// work on the machine (the objective's time is taken the same way).
 fn solve_time<O: Objective + ?Sized>(pso: &mut Pso, objective: &O) -> Duration {
     let reps = (20_000 / (pso.options().particles * pso.options().iterations)).max(5);
-    let mut samples: Vec<Duration> = (0..31)
+    let samples: Vec<Duration> = (0..31)
         .map(|s| {
             let start = Instant::now();
             for seed in 0..reps {
