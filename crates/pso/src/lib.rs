@@ -25,7 +25,7 @@
 //!   round ([`GbestUpdate::Synchronous`], which can evaluate in parallel).
 //! - **Non-finite costs** (NaN, ±∞) are read as `+∞` ([`objective::sanitize`]).
 //! - **Randomness**: one Xoshiro256++ stream per particle, seeded from `(seed, particle)`, so
-//!   results are bit-identical for any thread count ([`rng`](self) module docs in the source).
+//!   results are bit-identical for any thread count (see `src/rng.rs`).
 //!
 //! The [`Pso`] workspace is allocated once and reused; a solve allocates nothing.
 //!

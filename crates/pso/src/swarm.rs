@@ -175,7 +175,7 @@ fn update_pbest(x: &[f64], cost: f64, pbest: &mut [f64], pbest_cost: &mut f64, f
 /// The swarm's workspace: allocated once in [`new`](Self::new), reused by every solve; no
 /// allocation per iteration or per solve.
 ///
-/// Memory: `3 × particles × dim + 3 × dim + 2 × particles` `f64`s, `particles` 32-byte random
+/// Memory: `3 × particles × dim + 5 × dim + 2 × particles` `f64`s, `particles` 32-byte random
 /// streams and `iterations` history entries — about 35 KiB for the paper's 50 particles in 28-D.
 #[derive(Debug)]
 pub struct Pso {
