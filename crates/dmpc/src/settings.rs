@@ -24,7 +24,11 @@ pub enum ControllerKind {
 
 impl ControllerKind {
     /// All controllers, in the order of the paper's tables' columns reversed (ours first).
-    pub const ALL: [ControllerKind; 3] = [ControllerKind::Pso, ControllerKind::Sqp, ControllerKind::Pid];
+    pub const ALL: [ControllerKind; 3] = [
+        ControllerKind::Pso,
+        ControllerKind::Sqp,
+        ControllerKind::Pid,
+    ];
 
     /// The lower-case name used on the command line, in TOML and in JSON.
     pub fn as_str(self) -> &'static str {
@@ -129,9 +133,12 @@ pub enum CompensatorRate {
 pub struct CompensatorSettings {
     /// Switch; off gives `u_a = u*(k|k)`. Default on.
     pub enabled: bool,
-    /// Diagonal of the outer-loop gain `K₁` (pose error → body velocity, 1/s). Paper: −10³ I₃.
+    /// Diagonal of the outer-loop gain `K₁` (pose error → body velocity, 1/s). Paper: −10³ I₃,
+    /// which saturates the motors for centimetre errors and measured 3.7× the tracking error of
+    /// no compensation; our default −20 I₃ (see `docs/paper-map.md`, §3.3).
     pub k1: [f64; 3],
-    /// Diagonal of the inner-loop gain `K₂` (wheel-speed error → torque, N·m·s/rad). Paper: −I₄.
+    /// Diagonal of the inner-loop gain `K₂` (wheel-speed error → torque, N·m·s/rad). Paper: −I₄;
+    /// our default −0.3 I₄ (see `docs/paper-map.md`, §3.3).
     pub k2: [f64; 4],
     /// Where it runs.
     pub rate: CompensatorRate,
@@ -141,8 +148,8 @@ impl Default for CompensatorSettings {
     fn default() -> Self {
         Self {
             enabled: true,
-            k1: [-1e3; 3],
-            k2: [-1.0; 4],
+            k1: [-20.0; 3],
+            k2: [-0.3; 4],
             rate: CompensatorRate::default(),
         }
     }

@@ -1,0 +1,108 @@
+//! The run rejects what it cannot run with an error, never a panic, and stops when asked.
+
+mod common;
+
+use common::{lone_leader, robot};
+use dmpc::reference::Reference;
+use dmpc::{ControllerKind, DmpcError, run};
+
+fn line() -> Reference {
+    Reference::Line {
+        start: [0.0, 0.0],
+        velocity: [0.3, 0.0],
+        heading: 0.0,
+    }
+}
+
+#[test]
+fn two_leaders_are_rejected() {
+    let mut s = lone_leader(line(), 0.5);
+    s.robots.push(robot(2, [1.0, 0.0], 0.0, true));
+    s.formation.offsets.push([1.0, 0.0]);
+    let e = run(&s, ControllerKind::Pso, 0, &mut |_, _| true).unwrap_err();
+    assert!(matches!(e, DmpcError::Scenario(_)), "{e}");
+    assert!(e.to_string().contains("leader"), "{e}");
+}
+
+#[test]
+fn missing_reference_and_wrong_offset_count_are_rejected() {
+    let mut s = lone_leader(line(), 0.5);
+    s.reference = None;
+    assert!(run(&s, ControllerKind::Pso, 0, &mut |_, _| true).is_err());
+    let mut s = lone_leader(line(), 0.5);
+    s.formation.offsets.push([0.0, 1.0]);
+    assert!(run(&s, ControllerKind::Pso, 0, &mut |_, _| true).is_err());
+}
+
+#[test]
+fn returning_false_interrupts() {
+    let s = lone_leader(line(), 1.0);
+    let mut calls = 0;
+    let e = run(&s, ControllerKind::Pso, 0, &mut |done, total| {
+        calls += 1;
+        assert_eq!(total, 40);
+        done < 3
+    })
+    .unwrap_err();
+    assert!(matches!(e, DmpcError::Interrupted));
+    assert_eq!(calls, 3);
+}
+
+#[test]
+fn record_shapes_follow_the_api() {
+    let mut s = lone_leader(line(), 0.25);
+    s.robots.push(robot(2, [-1.0, 0.0], 0.0, false));
+    s.robots.push(robot(3, [-1.0, 1.0], 0.0, false));
+    s.formation.offsets = vec![[0.0, 0.0], [-1.0, 0.0], [-1.0, 1.0]];
+    let rec = run(&s, ControllerKind::Pso, 0, &mut |_, _| true).expect("valid");
+    let n = 10;
+    assert_eq!(rec.summary.steps, n);
+    assert_eq!(rec.pairs, vec![(0, 1), (0, 2), (1, 2)]);
+    assert_eq!(rec.time.len(), n + 1);
+    assert_eq!(rec.states.len(), n + 1);
+    assert_eq!(rec.torques.len(), n);
+    assert_eq!(rec.desired.len(), n + 1);
+    assert_eq!(rec.distances.len(), n + 1);
+    assert_eq!(rec.distances[0].len(), 3);
+    assert_eq!(rec.clearances[0], vec![f64::INFINITY; 3]);
+    assert_eq!(rec.consensus_error.len(), n + 1);
+    assert_eq!(rec.solve_time_us.len(), n);
+    assert_eq!(rec.summary.min_obstacle_clearance, None);
+    // Initial distances are the spec's: 1 m, √2 m, 1 m.
+    approx::assert_relative_eq!(rec.distances[0][1], 2f64.sqrt(), epsilon = 1e-12);
+    let json = serde_json::to_value(&rec.summary).expect("serialisable");
+    for key in [
+        "scenario",
+        "controller",
+        "seed",
+        "robots",
+        "steps",
+        "rms",
+        "consensus_error",
+        "min_robot_distance",
+        "min_obstacle_clearance",
+        "safety_violations",
+        "solver_fallbacks",
+        "solve_time_us",
+        "wall_time_s",
+    ] {
+        assert!(json.get(key).is_some(), "missing {key}");
+    }
+    assert!(json["consensus_error"].get("final").is_some());
+}
+
+#[test]
+fn initial_wheel_speeds_follow_the_spec_velocity() {
+    // A robot spawned at (1, 1) m/s, ω = π/4 (Table 2) has exactly that world velocity at t = 0.
+    let mut s = lone_leader(line(), 0.025);
+    s.robots[0].velocity = [1.0, 1.0];
+    s.robots[0].angular_velocity = std::f64::consts::FRAC_PI_4;
+    s.robots[0].heading = std::f64::consts::FRAC_PI_3;
+    let rec = run(&s, ControllerKind::Pso, 0, &mut |_, _| true).expect("valid");
+    let model = mwmr_model::RobotModel::new(s.robot.clone()).expect("valid");
+    let x0 = rec.states[0][0];
+    let v = model.world_velocity(x0.pose.z, &x0.wheel_speeds);
+    approx::assert_relative_eq!(v.x, 1.0, epsilon = 1e-9);
+    approx::assert_relative_eq!(v.y, 1.0, epsilon = 1e-9);
+    approx::assert_relative_eq!(v.z, std::f64::consts::FRAC_PI_4, epsilon = 1e-9);
+}
