@@ -28,6 +28,7 @@ use crate::pid::PidController;
 use crate::pso_dmpc::{PsoDmpc, splitmix64};
 use crate::scenario::{RobotSpec, Scenario, ScenarioError};
 use crate::settings::ControllerKind;
+use crate::sqp::SqpController;
 use mwmr_model::{Plant, Pose, RobotModel, State, Torque};
 use nalgebra::Vector3;
 use rayon::prelude::*;
@@ -69,8 +70,7 @@ pub type ControllerFactory<'a> =
 /// The controller of kind `kind` for robot `id` of `scenario`, seeded from the run `seed`.
 ///
 /// ## Errors
-/// The controller's own setting errors; [`DmpcError::Scenario`] for a controller not available
-/// in this build.
+/// The controller's own setting errors.
 pub fn build_controller(
     kind: ControllerKind,
     scenario: &Scenario,
@@ -92,9 +92,13 @@ pub fn build_controller(
             &scenario.dmpc,
             &scenario.pid,
         )?)),
-        ControllerKind::Sqp => Err(scenario_error(
-            "controller `sqp` is not available yet in this build".to_string(),
-        )),
+        ControllerKind::Sqp => Ok(Box::new(SqpController::new(
+            id,
+            model,
+            &scenario.dmpc,
+            &scenario.sqp,
+            seed,
+        )?)),
     }
 }
 

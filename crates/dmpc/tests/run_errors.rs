@@ -106,3 +106,13 @@ fn initial_wheel_speeds_follow_the_spec_velocity() {
     approx::assert_relative_eq!(v.y, 1.0, epsilon = 1e-9);
     approx::assert_relative_eq!(v.z, std::f64::consts::FRAC_PI_4, epsilon = 1e-9);
 }
+
+#[test]
+fn every_controller_kind_runs() {
+    for kind in ControllerKind::ALL {
+        let s = lone_leader(line(), 0.1);
+        let rec = run(&s, kind, 0, &mut |_, _| true).expect("valid");
+        assert_eq!(rec.summary.controller, kind.as_str());
+        assert_eq!(rec.states.len(), 5);
+    }
+}
