@@ -8,7 +8,10 @@
 
 mod convert;
 mod errors;
+mod model;
 mod optimize;
+mod run;
+mod scenario;
 
 use pyo3::prelude::*;
 
@@ -16,7 +19,12 @@ use pyo3::prelude::*;
 #[pymodule]
 fn _mwmr(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::register(m)?;
+    m.add_class::<scenario::PyScenario>()?;
+    m.add_class::<scenario::Section>()?;
+    m.add_class::<run::PyRun>()?;
+    m.add_class::<model::PyRobotModel>()?;
     m.add_class::<optimize::PsoResult>()?;
+    m.add_function(wrap_pyfunction!(run::run, m)?)?;
     m.add_function(wrap_pyfunction!(optimize::pso_minimize, m)?)?;
     Ok(())
 }

@@ -1,7 +1,14 @@
 """mwmr: distributed MPC with a particle swarm optimizer for mecanum-wheeled robot formations.
 
 The simulation, the controllers, the robot model and the optimizer are Rust; this package
-converts Python values and returns NumPy arrays.
+converts Python values and returns NumPy arrays. Plots live in :mod:`mwmr.plot` (needs
+matplotlib: ``pip install mwmr[plot]``), imported only when used.
+
+>>> import mwmr
+>>> s = mwmr.Scenario.load("scenarios/example1.toml")   # doctest: +SKIP
+>>> s.duration = 2.0                                     # doctest: +SKIP
+>>> r = mwmr.run(s, seed=1)                              # doctest: +SKIP
+>>> r.poses.shape, r.summary["rms"]                      # doctest: +SKIP
 """
 
 from __future__ import annotations
@@ -11,7 +18,13 @@ from mwmr._mwmr import (
     MwmrError,
     PsoError,
     PsoResult,
+    RobotModel,
+    Run,
+    Scenario,
+    ScenarioError,
+    Section,
     pso_minimize,
+    run,
 )
 
 __all__ = [
@@ -19,5 +32,11 @@ __all__ = [
     "MwmrError",
     "PsoError",
     "PsoResult",
+    "RobotModel",
+    "Run",
+    "Scenario",
+    "ScenarioError",
+    "Section",
     "pso_minimize",
+    "run",
 ]
