@@ -23,6 +23,7 @@ from mwmr._mwmr import (
     Scenario,
     ScenarioError,
     Section,
+    compare,
     pso_minimize,
     run,
 )
@@ -37,6 +38,17 @@ __all__ = [
     "Scenario",
     "ScenarioError",
     "Section",
+    "compare",
+    "plot",
     "pso_minimize",
     "run",
 ]
+
+
+def __getattr__(name: str) -> object:
+    # `mwmr.plot` needs matplotlib: import it on first use, so NumPy-only installs work.
+    if name == "plot":
+        import importlib
+
+        return importlib.import_module("mwmr.plot")
+    raise AttributeError(f"module 'mwmr' has no attribute {name!r}")
