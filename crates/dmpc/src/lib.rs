@@ -12,6 +12,7 @@
 
 pub mod agent;
 pub mod compensator;
+pub mod compare;
 pub mod controller;
 pub mod cost;
 pub mod error;
@@ -20,6 +21,7 @@ pub mod messages;
 pub mod metrics;
 pub mod neighbours;
 pub mod obstacle;
+pub mod paper;
 pub mod pid;
 pub mod pso_dmpc;
 pub mod reference;

@@ -1,1 +1,367 @@
-fn main() {}
+//! `mwmr-sim`: runs TOML scenarios of MWMR formations (paper §4) and writes their tables,
+//! time series and plots. A thin shell over `dmpc`'s run loop: no control logic lives here.
+//!
+//! Exit codes: 0 success, 2 bad input or usage, 1 a failure during a run, 130 interrupted.
+
+mod output;
+mod plots;
+
+use anyhow::Context;
+use clap::{Args, Parser, Subcommand};
+use dmpc::compare::{Comparison, MeanStd, compare_with_progress};
+use dmpc::metrics::Summary;
+use dmpc::run::{RunRecord, run};
+use dmpc::{ControllerKind, DmpcError, Scenario};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Set by the SIGINT handler; polled by every step's callback.
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "mwmr-sim",
+    version,
+    about = "Simulate formations of mecanum-wheeled robots under PSO-DMPC, SQP-DMPC or PID"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Run one scenario with one controller and seed; print a summary.
+    Run(RunArgs),
+    /// Run several controllers over several seeds; print the paper's RMS table beside ours.
+    Compare(CompareArgs),
+    /// Load and check a scenario without running it; print warnings.
+    Validate {
+        /// The scenario file (TOML, see docs/scenarios.md).
+        scenario: PathBuf,
+    },
+}
+
+#[derive(Debug, Args)]
+struct RunArgs {
+    /// The scenario file (TOML, see docs/scenarios.md).
+    scenario: PathBuf,
+    /// Controller: pso, sqp or pid (default: the scenario's `controller`).
+    #[arg(long)]
+    controller: Option<ControllerKind>,
+    /// Seed of every random draw (default: the scenario's `seed`).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Write summary.json, CSV time series and SVG plots into this directory.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Print the summary as one JSON object instead of text.
+    #[arg(long)]
+    json: bool,
+    /// No progress bar.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+#[derive(Debug, Args)]
+struct CompareArgs {
+    /// The scenario file (TOML, see docs/scenarios.md).
+    scenario: PathBuf,
+    /// Number of seeds: the scenario's seed and the next N − 1.
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u64).range(1..=10_000))]
+    seeds: u64,
+    /// Controllers to compare, comma-separated.
+    #[arg(long, value_delimiter = ',', default_value = "pso,sqp,pid")]
+    controllers: Vec<ControllerKind>,
+    /// Print the comparison as JSON (statistics, per-run rows and the paper's table).
+    #[arg(long)]
+    json: bool,
+    /// Also write comparison.json and runs.csv into this directory.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// No progress bar.
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+/// Why the command failed, which decides the exit code.
+#[derive(Debug)]
+enum Failure {
+    /// Bad input: exit 2.
+    Input(String),
+    /// A failure during the run: exit 1.
+    Run(anyhow::Error),
+    /// Stopped by Ctrl-C: exit 130.
+    Interrupted,
+}
+
+impl From<DmpcError> for Failure {
+    fn from(e: DmpcError) -> Self {
+        match e {
+            DmpcError::Interrupted => Failure::Interrupted,
+            // Everything else `run` reports comes from the scenario's content.
+            other => Failure::Input(other.to_string()),
+        }
+    }
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    // A second Ctrl-C while a run is stopping quits at once; nothing is half-written because
+    // output files are only ever renamed into place whole.
+    let _ = ctrlc::set_handler(|| {
+        if INTERRUPTED.swap(true, Ordering::SeqCst) {
+            std::process::exit(130);
+        }
+    });
+    let result = match cli.command {
+        Command::Run(a) => cmd_run(&a),
+        Command::Compare(a) => cmd_compare(&a),
+        Command::Validate { scenario } => cmd_validate(&scenario),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(Failure::Input(m)) => {
+            eprintln!("error: {m}");
+            ExitCode::from(2)
+        }
+        Err(Failure::Run(e)) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(1)
+        }
+        Err(Failure::Interrupted) => {
+            eprintln!("interrupted: no output written");
+            ExitCode::from(130)
+        }
+    }
+}
+
+fn load(path: &std::path::Path) -> Result<(Scenario, Vec<String>), Failure> {
+    let scenario = Scenario::load(path).map_err(|e| Failure::Input(e.message))?;
+    let warnings = scenario
+        .validate()
+        .map_err(|e| Failure::Input(format!("{}: {}", path.display(), e.message)))?;
+    Ok((scenario, warnings))
+}
+
+fn print_warnings(path: &std::path::Path, warnings: &[String]) {
+    for w in warnings {
+        eprintln!("warning: {}: {w}", path.display());
+    }
+}
+
+fn cmd_validate(path: &std::path::Path) -> Result<(), Failure> {
+    let (s, warnings) = load(path)?;
+    print_warnings(path, &warnings);
+    println!(
+        "{}: valid: scenario `{}`, {} robots, {} obstacles, {} s ({} steps), {} formation change(s)",
+        path.display(),
+        s.name,
+        s.robots.len(),
+        s.obstacles.len(),
+        s.duration,
+        s.steps(),
+        s.formation.changes.len()
+    );
+    Ok(())
+}
+
+fn progress_bar(quiet: bool, total: u64, label: &str) -> ProgressBar {
+    if quiet || !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::stderr());
+    if let Ok(style) = ProgressStyle::with_template(
+        "{msg} [{elapsed_precise}] {wide_bar} {pos}/{len} steps (eta {eta})",
+    ) {
+        bar.set_style(style);
+    }
+    bar.set_message(label.to_owned());
+    bar
+}
+
+fn cmd_run(a: &RunArgs) -> Result<(), Failure> {
+    let (scenario, warnings) = load(&a.scenario)?;
+    print_warnings(&a.scenario, &warnings);
+    let controller = a.controller.unwrap_or(scenario.controller);
+    let seed = a.seed.unwrap_or(scenario.seed);
+    let bar = progress_bar(a.quiet, scenario.steps() as u64, controller.as_str());
+    let record = run(&scenario, controller, seed, &mut |done, _total| {
+        bar.set_position(done as u64);
+        !INTERRUPTED.load(Ordering::SeqCst)
+    });
+    bar.finish_and_clear();
+    let record = record?;
+    if let Some(dir) = &a.out {
+        output::write_run(dir, &scenario, &record).map_err(Failure::Run)?;
+    }
+    if a.json {
+        let text = serde_json::to_string_pretty(&record.summary)
+            .context("serialising the summary")
+            .map_err(Failure::Run)?;
+        println!("{text}");
+    } else {
+        print_summary(&record);
+        if let Some(dir) = &a.out {
+            println!("wrote {}", dir.display());
+        }
+    }
+    Ok(())
+}
+
+fn opt(v: Option<f64>, unit: &str) -> String {
+    v.map_or_else(|| "n/a".to_owned(), |v| format!("{v:.4} {unit}"))
+}
+
+fn print_summary(r: &RunRecord) {
+    let s: &Summary = &r.summary;
+    println!(
+        "scenario {} | controller {} | seed {} | {} robots | {} steps",
+        s.scenario, s.controller, s.seed, s.robots, s.steps
+    );
+    println!(
+        "RMS error (52):      x {:.4} m   y {:.4} m   θ {:.4} rad",
+        s.rms.x, s.rms.y, s.rms.theta
+    );
+    println!(
+        "consensus (53):      mean {:.4e}   final {:.4e}   max {:.4e} m²",
+        s.consensus_error.mean, s.consensus_error.final_, s.consensus_error.max
+    );
+    println!(
+        "min robot distance:  {}   min obstacle clearance: {}",
+        opt(s.min_robot_distance, "m"),
+        opt(s.min_obstacle_clearance, "m")
+    );
+    println!(
+        "safety violations:   {}   solver fallbacks: {}",
+        s.safety_violations, s.solver_fallbacks
+    );
+    println!(
+        "solve time per step: mean {:.0} µs   p50 {:.0}   p99 {:.0}   max {:.0}",
+        s.solve_time_us.mean, s.solve_time_us.p50, s.solve_time_us.p99, s.solve_time_us.max
+    );
+    println!("wall time:           {:.2} s", s.wall_time_s);
+}
+
+fn cmd_compare(a: &CompareArgs) -> Result<(), Failure> {
+    let (scenario, warnings) = load(&a.scenario)?;
+    print_warnings(&a.scenario, &warnings);
+    let seeds: Vec<u64> = (0..a.seeds)
+        .map(|k| scenario.seed.wrapping_add(k))
+        .collect();
+    let steps = scenario.steps() as u64;
+    let total = steps * seeds.len() as u64 * a.controllers.len() as u64;
+    let bar = progress_bar(a.quiet, total, "compare");
+    let mut runs_started = 0u64;
+    let comparison = {
+        let bar_run = bar.clone();
+        let mut on_run = |c: ControllerKind, seed: u64| {
+            bar_run.set_message(format!("{c} seed {seed}"));
+            runs_started += 1;
+            !INTERRUPTED.load(Ordering::SeqCst)
+        };
+        let bar_step = bar.clone();
+        let mut done_before = 0u64;
+        let mut last = 0u64;
+        let mut on_step = |done: usize, _total: usize| {
+            let done = done as u64;
+            if done < last {
+                done_before += last;
+            }
+            last = done;
+            bar_step.set_position(done_before + done);
+            !INTERRUPTED.load(Ordering::SeqCst)
+        };
+        compare_with_progress(&scenario, &a.controllers, &seeds, &mut on_run, &mut on_step)
+    };
+    bar.finish_and_clear();
+    let comparison = comparison?;
+    if let Some(dir) = &a.out {
+        output::write_comparison(dir, &comparison).map_err(Failure::Run)?;
+    }
+    if a.json {
+        let text = serde_json::to_string_pretty(&comparison)
+            .context("serialising the comparison")
+            .map_err(Failure::Run)?;
+        println!("{text}");
+    } else {
+        print_comparison(&comparison);
+    }
+    if comparison.controllers.iter().all(|c| c.completed == 0) {
+        return Err(Failure::Run(anyhow::anyhow!("every run failed")));
+    }
+    Ok(())
+}
+
+fn ms(v: Option<MeanStd>) -> String {
+    v.map_or_else(
+        || "—".to_owned(),
+        |m| format!("{:.4} ± {:.4}", m.mean, m.std),
+    )
+}
+
+fn print_comparison(c: &Comparison) {
+    let n = c.seeds.len();
+    match &c.paper {
+        Some(p) => println!(
+            "scenario {}: RMS tracking errors (52), mean ± std over {n} seed(s); paper: Table {} (Example {})",
+            c.scenario, p.table, p.example
+        ),
+        None => println!(
+            "scenario {}: RMS tracking errors (52), mean ± std over {n} seed(s)",
+            c.scenario
+        ),
+    }
+    println!(
+        "{:<5} {:>17} {:>8} {:>17} {:>8} {:>17} {:>8} {:>6} {:>8}",
+        "ctrl",
+        "RMS x (m)",
+        "paper",
+        "RMS y (m)",
+        "paper",
+        "RMS θ (rad)",
+        "paper",
+        "viol.",
+        "fallb."
+    );
+    for s in &c.controllers {
+        let p = |f: fn(&dmpc::metrics::Rms) -> f64| {
+            s.paper
+                .as_ref()
+                .map_or_else(|| "—".to_owned(), |r| format!("{:.4}", f(r)))
+        };
+        if s.completed == 0 {
+            println!(
+                "{:<5} FAILED ({} run(s)): {}",
+                s.controller.as_str(),
+                s.failed,
+                s.error.as_deref().unwrap_or("unknown error")
+            );
+            continue;
+        }
+        println!(
+            "{:<5} {:>17} {:>8} {:>17} {:>8} {:>17} {:>8} {:>6} {:>8}",
+            s.controller.as_str(),
+            ms(s.rms_x),
+            p(|r| r.x),
+            ms(s.rms_y),
+            p(|r| r.y),
+            ms(s.rms_theta),
+            p(|r| r.theta),
+            s.safety_violations
+                .map_or_else(|| "—".into(), |m| format!("{:.1}", m.mean)),
+            s.solver_fallbacks
+                .map_or_else(|| "—".into(), |m| format!("{:.1}", m.mean)),
+        );
+        if s.failed > 0 {
+            println!(
+                "      {} run(s) failed: {}",
+                s.failed,
+                s.error.as_deref().unwrap_or("unknown error")
+            );
+        }
+    }
+}
