@@ -107,19 +107,21 @@ fn messages_are_one_step_old_never_current() {
                 // It is what j predicted at k − 1 for step k: x*_j(k | k − 1) …
                 let predicted = log_plan_state(&logs[j][k - 1].plan, 1);
                 assert_eq!(
-                    msg.states[0], predicted,
+                    bits(&msg.states[0]),
+                    bits(&predicted),
                     "message = previous prediction (bitwise)"
                 );
                 // … and (24): û_j(k + s | k) = u*_j(k + s | k − 1), last one repeated.
                 let prev = &logs[j][k - 1].plan.controls;
                 for s in 0..msg.controls.len() {
                     let u = prev[(s + 1).min(prev.len() - 1)];
-                    assert_eq!(msg.controls[s], [u[0], u[1], u[2], u[3]]);
+                    assert_eq!(bits(&msg.controls[s]), bits(u.as_slice()));
                 }
                 // … and not j's true current state, which the uncertain plant moved elsewhere.
                 let truth = logs[j][k].state.to_array();
                 assert_ne!(
-                    msg.states[0], truth,
+                    bits(&msg.states[0]),
+                    bits(&truth),
                     "robot {i} must not see robot {j}'s state"
                 );
             }
@@ -128,6 +130,11 @@ fn messages_are_one_step_old_never_current() {
     // Only the leader is handed the reference.
     assert!(logs[0].iter().all(|s| s.has_reference));
     assert!(logs[1..].iter().flatten().all(|s| !s.has_reference));
+}
+
+/// Bit patterns: these comparisons are the bitwise contract of the message, not approximations.
+fn bits(v: &[f64]) -> Vec<u64> {
+    v.iter().map(|x| x.to_bits()).collect()
 }
 
 fn log_plan_state(plan: &Plan, s: usize) -> [f64; 7] {
@@ -145,7 +152,11 @@ fn first_step_hears_the_initial_announcements() {
                 .all(|u| u.iter().all(|v| v.abs() < 1e-300))
         );
         let j = (msg.sender - 1) as usize;
-        assert_eq!(msg.states[0], logs[j][0].state.to_array(), "x_j(0)");
+        assert_eq!(
+            bits(&msg.states[0]),
+            bits(&logs[j][0].state.to_array()),
+            "x_j(0)"
+        );
     }
     assert_eq!(logs[0][0].inbox.len(), 2);
 }
