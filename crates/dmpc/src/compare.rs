@@ -194,6 +194,21 @@ pub fn compare_with_progress(
     on_run: &mut dyn FnMut(ControllerKind, u64) -> bool,
     on_step: &mut dyn FnMut(usize, usize) -> bool,
 ) -> Result<Comparison, DmpcError> {
+    compare_runs(scenario, controllers, seeds, on_run, &mut |c, seed| {
+        run(scenario, c, seed, &mut *on_step).map(|r| r.summary)
+    })
+}
+
+/// One run of the comparison: `(controller, seed) -> summary`.
+type Runner<'a> = dyn FnMut(ControllerKind, u64) -> Result<Summary, DmpcError> + 'a;
+
+fn compare_runs(
+    scenario: &Scenario,
+    controllers: &[ControllerKind],
+    seeds: &[u64],
+    on_run: &mut dyn FnMut(ControllerKind, u64) -> bool,
+    runner: &mut Runner<'_>,
+) -> Result<Comparison, DmpcError> {
     let paper = scenario.paper_table.and_then(paper_table);
     let mut runs = Vec::new();
     let mut stats = Vec::new();
@@ -207,9 +222,8 @@ pub fn compare_with_progress(
             }
             // A baseline that panics is reported like one that errs: the comparison of the
             // others must not be lost with it.
-            let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                run(scenario, controller, seed, &mut *on_step)
-            }));
+            let outcome =
+                std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| runner(controller, seed)));
             let result = match outcome {
                 Ok(r) => r.map_err(|e| match e {
                     DmpcError::Interrupted => None,
@@ -218,9 +232,9 @@ pub fn compare_with_progress(
                 Err(payload) => Err(Some(panic_message(payload.as_ref()))),
             };
             match result {
-                Ok(record) => {
-                    runs.push(RunRow::from_summary(&record.summary));
-                    summaries.push(record.summary);
+                Ok(summary) => {
+                    runs.push(RunRow::from_summary(&summary));
+                    summaries.push(summary);
                 }
                 Err(None) => return Err(DmpcError::Interrupted),
                 Err(Some(message)) => {
@@ -283,5 +297,105 @@ mod tests {
         let one = MeanStd::of(&[3.0]).expect("non-empty");
         assert_relative_eq!(one.std, 0.0);
         assert!(MeanStd::of(&[]).is_none());
+    }
+
+    fn summary(controller: ControllerKind, seed: u64, x: f64) -> Summary {
+        Summary {
+            scenario: "s".into(),
+            controller: controller.as_str().into(),
+            seed,
+            robots: 2,
+            steps: 1,
+            rms: Rms {
+                x,
+                y: 2.0 * x,
+                theta: 0.1,
+            },
+            consensus_error: Default::default(),
+            min_robot_distance: Some(1.0),
+            min_obstacle_clearance: None,
+            safety_violations: 0,
+            solver_fallbacks: seed as usize,
+            solve_time_us: Default::default(),
+            wall_time_s: 0.0,
+        }
+    }
+
+    #[test]
+    fn failing_and_panicking_controllers_are_reported_the_others_kept() {
+        let scenario = Scenario {
+            paper_table: Some(7),
+            ..Scenario::default()
+        };
+        let mut calls = Vec::new();
+        let mut runner = |c: ControllerKind, seed: u64| match c {
+            ControllerKind::Pso => Ok(summary(c, seed, seed as f64)),
+            ControllerKind::Sqp => Err(DmpcError::InvalidSetting {
+                field: "sqp.x",
+                expected: "something",
+            }),
+            ControllerKind::Pid => panic!("not implemented"),
+        };
+        let c = compare_runs(
+            &scenario,
+            &ControllerKind::ALL,
+            &[1, 2, 3],
+            &mut |c, s| {
+                calls.push((c, s));
+                true
+            },
+            &mut runner,
+        )
+        .expect("a comparison");
+        assert_eq!(calls.len(), 9);
+        assert_eq!(c.runs.len(), 9);
+        let pso = &c.controllers[0];
+        assert_eq!((pso.completed, pso.failed), (3, 0));
+        let x = pso.rms_x.expect("stats");
+        assert_relative_eq!(x.mean, 2.0);
+        assert_relative_eq!(x.std, 1.0);
+        assert_relative_eq!(pso.rms_y.expect("stats").mean, 4.0);
+        assert_relative_eq!(pso.paper.expect("Table 7").x, 0.0408);
+        let sqp = &c.controllers[1];
+        assert_eq!((sqp.completed, sqp.failed), (0, 3));
+        assert!(sqp.error.as_deref().unwrap_or("").contains("sqp.x"));
+        assert!(sqp.rms_x.is_none());
+        let pid = &c.controllers[2];
+        assert_eq!(pid.failed, 3);
+        assert!(
+            pid.error
+                .as_deref()
+                .unwrap_or("")
+                .contains("not implemented")
+        );
+        assert!(!c.runs[3].ok && c.runs[3].rms_x.is_none());
+    }
+
+    #[test]
+    fn interruption_stops_the_comparison() {
+        let scenario = Scenario::default();
+        let mut runner = |c: ControllerKind, seed: u64| {
+            if seed == 2 {
+                Err(DmpcError::Interrupted)
+            } else {
+                Ok(summary(c, seed, 1.0))
+            }
+        };
+        let r = compare_runs(
+            &scenario,
+            &[ControllerKind::Pso],
+            &[1, 2],
+            &mut |_, _| true,
+            &mut runner,
+        );
+        assert!(matches!(r, Err(DmpcError::Interrupted)));
+        let r = compare_runs(
+            &scenario,
+            &[ControllerKind::Pso],
+            &[1],
+            &mut |_, _| false,
+            &mut runner,
+        );
+        assert!(matches!(r, Err(DmpcError::Interrupted)));
     }
 }

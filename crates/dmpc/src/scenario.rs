@@ -363,16 +363,8 @@ impl Scenario {
         positive("dmpc.r_obs", d.r_obs)?;
         non_negative("dmpc.terminal_weight", d.terminal_weight)?;
         positive("dmpc.detection_range", d.detection_range)?;
-        if self.sqp.max_iterations == 0 {
-            return Err(ScenarioError::at_field(
-                "sqp.max_iterations",
-                "at least 1, found 0",
-            ));
-        }
-        positive("sqp.tolerance", self.sqp.tolerance)?;
-        non_negative("pid.kp", self.pid.kp)?;
-        non_negative("pid.ki", self.pid.ki)?;
-        non_negative("pid.kd", self.pid.kd)?;
+        self.sqp.validate().map_err(|e| dmpc_error("sqp", &e))?;
+        self.pid.validate().map_err(|e| dmpc_error("pid", &e))?;
         for (i, v) in self.compensator.k1.iter().enumerate() {
             finite(&format!("compensator.k1[{i}]"), *v)?;
         }
@@ -749,6 +741,15 @@ fn model_error(section: &str, e: &mwmr_model::ModelError) -> ScenarioError {
             format!("{section}.{field}"),
             format!("{expected}, found {value}"),
         ),
+        other => ScenarioError::at_field(section, other.to_string()),
+    }
+}
+
+fn dmpc_error(section: &str, e: &crate::DmpcError) -> ScenarioError {
+    match e {
+        crate::DmpcError::InvalidSetting { field, expected } => {
+            ScenarioError::at_field(*field, format!("expected {expected}"))
+        }
         other => ScenarioError::at_field(section, other.to_string()),
     }
 }

@@ -315,3 +315,14 @@ fn load_reports_missing_files() {
         e.message
     );
 }
+
+#[test]
+fn baseline_settings_are_validated_with_their_paths() {
+    let e = err(&format!("{MINIMAL}\n[sqp]\nmax_iterations = 0\n"));
+    assert_eq!(e.field(), Some("sqp.max_iterations"));
+    assert!(e.line().is_some());
+    let e = err(&format!("{MINIMAL}\n[pid]\nkp = -1.0\n"));
+    assert_eq!(e.field(), Some("pid.kp"));
+    let e = err(&format!("{MINIMAL}\n[sqp]\narmijo = 2.0\n"));
+    assert_eq!(e.field(), Some("sqp.armijo"));
+}

@@ -1,0 +1,267 @@
+//! The `mwmr-sim` binary end to end: exit codes, messages naming file and field, the JSON
+//! summary's keys, the files of `--out`, and `compare` with a failing controller.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_mwmr-sim"))
+}
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+fn data(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(name)
+}
+
+fn run(args: &[&str]) -> Output {
+    bin().args(args).output().expect("the binary runs")
+}
+
+fn text(b: &[u8]) -> String {
+    String::from_utf8_lossy(b).into_owned()
+}
+
+/// A fresh, empty directory under the target dir (no temp-file crate needed).
+fn scratch(name: &str) -> PathBuf {
+    let d =
+        Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("cli-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+#[test]
+fn validate_accepts_the_three_examples() {
+    for n in 1..=3 {
+        let p = root().join(format!("scenarios/example{n}.toml"));
+        let out = run(&["validate", p.to_str().expect("utf-8 path")]);
+        assert!(out.status.success(), "example{n}: {}", text(&out.stderr));
+        assert!(text(&out.stdout).contains("valid"));
+    }
+}
+
+#[test]
+fn bad_input_exits_2_naming_file_field_and_line() {
+    let p = data("bad_field.toml");
+    let out = run(&["validate", p.to_str().expect("utf-8 path")]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = text(&out.stderr);
+    assert!(err.contains("bad_field.toml:20:"), "{err}");
+    assert!(err.contains("dmpc.horizon"), "{err}");
+    // `run` rejects it the same way, before running anything.
+    let out = run(&["run", p.to_str().expect("utf-8 path"), "--quiet"]);
+    assert_eq!(out.status.code(), Some(2));
+}
+
+#[test]
+fn unknown_key_and_missing_file_exit_2() {
+    let dir = scratch("unknown");
+    std::fs::create_dir_all(&dir).expect("dir");
+    let src = std::fs::read_to_string(data("short.toml")).expect("data");
+    let bad = dir.join("typo.toml");
+    std::fs::write(&bad, src.replace("[formation]", "[formation]\nofset = 2")).expect("write");
+    let out = run(&["validate", bad.to_str().expect("utf-8 path")]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = text(&out.stderr);
+    assert!(
+        err.contains("typo.toml:") && err.contains("formation.ofset"),
+        "{err}"
+    );
+    let out = run(&["validate", "/nonexistent/none.toml"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(text(&out.stderr).contains("/nonexistent/none.toml"));
+}
+
+#[test]
+fn usage_errors_exit_2() {
+    let p = data("short.toml");
+    let out = run(&[
+        "run",
+        p.to_str().expect("utf-8 path"),
+        "--controller",
+        "lqr",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let out = run(&["frobnicate"]);
+    assert_eq!(out.status.code(), Some(2));
+}
+
+#[test]
+fn run_json_has_the_summary_keys() {
+    let p = data("short.toml");
+    let out = run(&[
+        "run",
+        p.to_str().expect("utf-8 path"),
+        "--json",
+        "--controller",
+        "pid",
+        "--seed",
+        "3",
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+    for key in [
+        "scenario",
+        "controller",
+        "seed",
+        "robots",
+        "steps",
+        "rms",
+        "consensus_error",
+        "min_robot_distance",
+        "min_obstacle_clearance",
+        "safety_violations",
+        "solver_fallbacks",
+        "solve_time_us",
+        "wall_time_s",
+    ] {
+        assert!(v.get(key).is_some(), "missing `{key}` in {v}");
+    }
+    for key in ["x", "y", "theta"] {
+        assert!(v["rms"][key].is_number());
+    }
+    for key in ["mean", "final", "max"] {
+        assert!(v["consensus_error"][key].is_number());
+    }
+    for key in ["mean", "p50", "p99", "max"] {
+        assert!(v["solve_time_us"][key].is_number());
+    }
+    assert_eq!(v["controller"], "pid");
+    assert_eq!(v["seed"], 3);
+    assert_eq!(v["robots"], 3);
+    // duration 1 s at t_s = 0.025 s.
+    assert_eq!(v["steps"], 40);
+}
+
+#[test]
+fn out_writes_every_file_and_no_temporaries() {
+    let dir = scratch("out");
+    let p = data("short.toml");
+    let out = run(&[
+        "run",
+        p.to_str().expect("utf-8 path"),
+        "--quiet",
+        "--controller",
+        "pid",
+        "--out",
+        dir.to_str().expect("utf-8 path"),
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    for f in [
+        "summary.json",
+        "robots.csv",
+        "distances.csv",
+        "clearances.csv",
+        "consensus.csv",
+        "trajectories.svg",
+        "distances.svg",
+        "errors.svg",
+        "consensus.svg",
+        "speeds.svg",
+        "clearances.svg",
+    ] {
+        let path = dir.join(f);
+        let meta = std::fs::metadata(&path).unwrap_or_else(|e| panic!("{f}: {e}"));
+        assert!(meta.len() > 0, "{f} is empty");
+    }
+    let names: Vec<String> = std::fs::read_dir(&dir)
+        .expect("dir")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(names.iter().all(|n| !n.starts_with('.')), "{names:?}");
+    // robots.csv: a header and one row per (sample, robot): 41 samples × 3 robots.
+    let csv = std::fs::read_to_string(dir.join("robots.csv")).expect("csv");
+    let mut lines = csv.lines();
+    let header = lines.next().expect("header");
+    assert!(
+        header.starts_with("step,time,robot,x,y,theta,vx,vy,omega"),
+        "{header}"
+    );
+    assert_eq!(lines.count(), 41 * 3);
+    // Pairs (1,2), (1,3), (2,3).
+    let d = std::fs::read_to_string(dir.join("distances.csv")).expect("csv");
+    assert!(d.starts_with("step,time,d_1_2,d_1_3,d_2_3"), "{d}");
+    let svg = std::fs::read_to_string(dir.join("trajectories.svg")).expect("svg");
+    assert!(svg.starts_with("<svg") || svg.contains("<svg"));
+}
+
+#[test]
+fn a_failing_run_writes_nothing() {
+    let dir = scratch("fail");
+    let p = data("bad_field.toml");
+    let out = run(&[
+        "run",
+        p.to_str().expect("utf-8 path"),
+        "--out",
+        dir.to_str().expect("utf-8 path"),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(!dir.exists());
+}
+
+#[test]
+fn compare_reports_every_controller() {
+    let p = data("short.toml");
+    let out = run(&[
+        "compare",
+        p.to_str().expect("utf-8 path"),
+        "--seeds",
+        "2",
+        "--controllers",
+        "pid,pso",
+        "--json",
+        "--quiet",
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    let cs = v["controllers"].as_array().expect("controllers");
+    assert_eq!(cs.len(), 2);
+    assert_eq!(v["runs"].as_array().expect("runs").len(), 4);
+    for c in cs {
+        assert_eq!(
+            c["completed"].as_u64().unwrap_or(0) + c["failed"].as_u64().unwrap_or(0),
+            2
+        );
+    }
+    // Text form: one row per controller.
+    let out = run(&[
+        "compare",
+        p.to_str().expect("utf-8 path"),
+        "--seeds",
+        "1",
+        "--controllers",
+        "pid",
+        "--quiet",
+    ]);
+    assert!(out.status.success());
+    assert!(text(&out.stdout).lines().any(|l| l.starts_with("pid")));
+}
+
+#[test]
+fn compare_shows_the_papers_table() {
+    // Example 1 cut to two steps: the paper's numbers (Table 4) appear beside ours.
+    let dir = scratch("paper");
+    std::fs::create_dir_all(&dir).expect("dir");
+    let src = std::fs::read_to_string(root().join("scenarios/example1.toml")).expect("example1");
+    let short = dir.join("ex1.toml");
+    std::fs::write(&short, src.replace("duration = 12.0", "duration = 0.05")).expect("write");
+    let out = run(&[
+        "compare",
+        short.to_str().expect("utf-8 path"),
+        "--seeds",
+        "1",
+        "--controllers",
+        "pid",
+        "--json",
+        "--quiet",
+    ]);
+    assert!(out.status.success(), "{}", text(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON");
+    assert_eq!(v["paper"]["table"], 4);
+    let paper_x = v["controllers"][0]["paper"]["x"].as_f64().expect("paper x");
+    assert!((paper_x - 0.1166).abs() < 1e-12);
+}
