@@ -189,7 +189,7 @@ mod tests {
             phase: 0.0,
             heading_offset: FRAC_PI_2,
         };
-        let t = 20.0;
+        let t: f64 = 20.0;
         let expect = Pose::new(
             7.5 + 5.0 * (0.035 * t).cos(),
             7.5 + 5.0 * (0.035 * t).sin(),
