@@ -168,6 +168,7 @@ mod tests {
         // loop then asks for positive torque on every wheel.
         let settings = CompensatorSettings {
             k1: [-1.0; 3],
+            k2: [-1.0; 4],
             ..CompensatorSettings::default()
         };
         let c = Compensator::new(model(), &settings).expect("valid");
