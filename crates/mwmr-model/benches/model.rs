@@ -20,6 +20,10 @@ fn bench(c: &mut Criterion) {
     let rest = State::new(Pose::new(1.0, 2.0, 0.3), WheelSpeeds::zeros());
     let small = Torque::new(0.01, -0.02, 0.0, 0.015);
 
+    // what one heading costs on its own: the floor under a prediction step
+    c.bench_function("baseline/sin_cos", |b| {
+        b.iter(|| black_box(0.3f64).sin_cos())
+    });
     c.bench_function("predict/semi_implicit_euler", |b| {
         b.iter(|| model.predict(black_box(&s), black_box(&u), Integrator::SemiImplicitEuler))
     });

@@ -49,6 +49,8 @@ pub(crate) struct WheelDynamics {
     block_inv: [Matrix4<f64>; 16],
     /// Viscous term `K = H R_w²` (N·m·s/rad).
     pub damping: Matrix4<f64>,
+    /// The diagonal of `K` when `K` is diagonal (the nominal model, relative uncertainty).
+    damping_diagonal: Option<Vector4<f64>>,
     /// Friction torque `f_i R_w` of each wheel (N·m), ≥ 0.
     pub friction: Vector4<f64>,
 }
@@ -76,11 +78,14 @@ impl WheelDynamics {
             let inv = reduced.cholesky().ok_or(not_spd.clone())?.inverse();
             *slot = p * inv * p;
         }
+        let diagonal = Matrix4::from_diagonal(&damping.diagonal());
+        let damping_diagonal = (damping == diagonal).then(|| damping.diagonal());
         Ok(Self {
             mass,
             mass_inv,
             block_inv,
             damping,
+            damping_diagonal,
             friction,
         })
     }
@@ -89,7 +94,7 @@ impl WheelDynamics {
     /// wheels (`q̇_i == 0` exactly) chosen from its set (see the module doc).
     #[inline]
     pub fn accelerations(&self, q_dot: &Vector4<f64>, drive: &Vector4<f64>) -> Vector4<f64> {
-        let mut g = drive - self.damping * q_dot;
+        let mut g = drive - self.viscous(q_dot);
         let mut weights = Vector4::zeros();
         let mut resting = false;
         for i in 0..4 {
@@ -121,15 +126,44 @@ impl WheelDynamics {
         drive: &Vector4<f64>,
         h: f64,
     ) -> Vector4<f64> {
-        let g = drive - self.damping * q_dot;
-        let v_star = q_dot + self.mass_inv * g * h;
-        let r = self.mass * q_dot + g * h; // = M v*
-        self.project(&v_star, &r, &(self.friction * h))
+        let g = (drive - self.viscous(q_dot)) * h;
+        let c = self.friction * h;
+        // Fast path: every wheel keeps turning the way it turns, one product with M⁻¹.
+        // (Any sign pattern consistent with its own solution is the unique minimiser.)
+        let mut s = Vector4::zeros();
+        let mut moving = true;
+        for i in 0..4 {
+            if q_dot[i] > 0.0 {
+                s[i] = 1.0;
+            } else if q_dot[i] < 0.0 {
+                s[i] = -1.0;
+            } else {
+                moving &= c[i] <= 0.0;
+            }
+        }
+        if moving {
+            let v = q_dot + self.mass_inv * (g - c.component_mul(&s));
+            if (0..4).all(|i| c[i] <= 0.0 || v[i] * s[i] > 0.0) {
+                return v;
+            }
+        }
+        let v_star = q_dot + self.mass_inv * g;
+        let r = self.mass * q_dot + g; // = M v*
+        self.project(&v_star, &r, &c)
+    }
+
+    /// Viscous torque `K q̇` (a diagonal `K` multiplied component-wise).
+    #[inline]
+    fn viscous(&self, q_dot: &Vector4<f64>) -> Vector4<f64> {
+        match &self.damping_diagonal {
+            Some(k) => k.component_mul(q_dot),
+            None => self.damping * q_dot,
+        }
     }
 
     /// `argmin_x ½‖x − x*‖²_M + Σ c_i |x_i|`, given `x*` and `r = M x*`; `c ≥ 0`.
     fn project(&self, x_star: &Vector4<f64>, r: &Vector4<f64>, c: &Vector4<f64>) -> Vector4<f64> {
-        // Fast path: every wheel with friction keeps the sign of x*.
+        // Guess: every wheel with friction keeps the sign of x*.
         let mut s = Vector4::zeros();
         let mut signs_known = true;
         for i in 0..4 {
@@ -286,6 +320,13 @@ mod tests {
             });
             let r = mass * x_star;
             let x = w.project(&x_star, &r, &c);
+            // the step's own fast path (sign guess from the current speeds) agrees
+            let wf = WheelDynamics::new(mass, Matrix4::zeros(), c, "m").unwrap();
+            let q = Vector4::from_fn(|_, _| rng.random_range(-1.0..1.0));
+            let drive = Vector4::from_fn(|_, _| rng.random_range(-1.0..1.0));
+            let step = wf.velocity_step(&q, &drive, 1.0);
+            let via = w.project(&(q + w.mass_inv * drive), &(mass * q + drive), &c);
+            assert!((step - via).amax() < 1e-8, "{step} vs {via}");
             let cd = w.coordinate_descent(&x_star, &r, &c);
             let (fx, fcd) = (
                 objective(&w, &x, &x_star, &c),
