@@ -1,0 +1,49 @@
+//! `docs/scenarios.md` documents every key a scenario can hold: the keys of a scenario with
+//! every section, both obstacle shapes, a path reference and a formation change, written back
+//! by `to_toml_string`, must all appear in it.
+
+use dmpc::{Obstacle, Scenario};
+use std::path::Path;
+
+fn keys(v: &toml::Value, out: &mut Vec<String>) {
+    match v {
+        toml::Value::Table(t) => {
+            for (k, v) in t {
+                out.push(k.clone());
+                keys(v, out);
+            }
+        }
+        toml::Value::Array(a) => a.iter().for_each(|v| keys(v, out)),
+        _ => {}
+    }
+}
+
+#[test]
+fn every_key_is_documented() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+    let mut s = Scenario::load(&root.join("scenarios/example3.toml")).expect("example3");
+    s.obstacles.push(Obstacle::Circle {
+        center: [20.0, 20.0],
+        radius: 1.0,
+    });
+    let text = s.to_toml_string().expect("toml");
+    let value: toml::Value = toml::from_str(&text).expect("reads back");
+    let mut all = Vec::new();
+    keys(&value, &mut all);
+    let doc = std::fs::read_to_string(root.join("docs/scenarios.md")).expect("docs/scenarios.md");
+    let missing: Vec<&String> = all
+        .iter()
+        .filter(|k| {
+            ![
+                format!("`{k}`"),
+                format!(".{k}`"),
+                format!("`{k}."),
+                format!("[{k}]"),
+                format!("[[{k}]]"),
+            ]
+            .iter()
+            .any(|p| doc.contains(p.as_str()))
+        })
+        .collect();
+    assert!(missing.is_empty(), "undocumented keys: {missing:?}");
+}
