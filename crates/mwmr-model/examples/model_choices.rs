@@ -181,5 +181,57 @@ fn main() -> Result<(), mwmr_model::ModelError> {
         );
     }
     let _ = rng.random::<f64>();
+
+    println!(
+        "\n## Plant RK4 order: error(2 sub-steps) / error(4 sub-steps), 8 steps, reference 512"
+    );
+    let s0 = State::new(
+        Pose::new(0.0, 0.0, 0.2),
+        WheelSpeeds::new(30.0, 50.0, 20.0, 45.0),
+    );
+    let frictionless = RobotParams {
+        static_friction_coefficient: 0.0,
+        ..RobotParams::default()
+    };
+    let accelerating = model.mass_matrix() * WheelSpeeds::new(300.0, 500.0, 200.0, 450.0);
+    for (name, params, u) in [
+        (
+            "mu = 0, wheels through zero",
+            frictionless,
+            Torque::new(5.0, -3.0, 4.0, -5.0),
+        ),
+        (
+            "friction on, away from zero",
+            RobotParams::default(),
+            accelerating,
+        ),
+    ] {
+        let run = |n: usize| -> Result<State, mwmr_model::ModelError> {
+            let st = PlantSettings {
+                substeps: n,
+                ..settings(UncertaintyMode::None)
+            };
+            let p = Plant::new(RobotModel::new(params.clone())?, &st, 0)?;
+            let mut s = s0;
+            for k in 0..8 {
+                s = p.step(&s, &u, k as f64 * 0.025);
+            }
+            Ok(s)
+        };
+        let reference = run(512)?;
+        let err = |s: State| {
+            s.to_array()
+                .iter()
+                .zip(reference.to_array())
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max)
+        };
+        let (e2, e4, e8) = (err(run(2)?), err(run(4)?), err(run(8)?));
+        println!(
+            "{name}: errors {e2:.2e}, {e4:.2e}, {e8:.2e}; ratios {:.1}, {:.1}",
+            e2 / e4,
+            e4 / e8
+        );
+    }
     Ok(())
 }
