@@ -265,3 +265,31 @@ fn compare_shows_the_papers_table() {
     let paper_x = v["controllers"][0]["paper"]["x"].as_f64().expect("paper x");
     assert!((paper_x - 0.1166).abs() < 1e-12);
 }
+
+#[cfg(unix)]
+#[test]
+fn ctrl_c_stops_the_run_and_writes_nothing() {
+    let dir = scratch("sigint");
+    let p = root().join("scenarios/example3.toml");
+    let mut child = bin()
+        .args([
+            "run",
+            p.to_str().expect("utf-8 path"),
+            "--quiet",
+            "--out",
+            dir.to_str().expect("utf-8 path"),
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("spawn");
+    std::thread::sleep(std::time::Duration::from_millis(800));
+    let status = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .expect("kill");
+    assert!(status.success());
+    let out = child.wait_with_output().expect("wait");
+    assert_eq!(out.status.code(), Some(130), "{}", text(&out.stderr));
+    assert!(!dir.exists(), "output written by an interrupted run");
+}
