@@ -762,8 +762,8 @@ impl SqpController {
         let mut quad = 0.0;
         for j in 0..nu {
             let mut hd = 0.0;
-            for i in 0..nu {
-                hd += self.hessian[(i, j)] * delta[i];
+            for (i, d) in delta.iter().enumerate() {
+                hd += self.hessian[(i, j)] * d;
             }
             quad += 0.5 * hd * delta[j] + self.gradient[j] * delta[j];
         }
@@ -787,11 +787,11 @@ impl SqpController {
         if !f.is_finite() {
             return (Outcome::Failed, 0);
         }
-        let mut accepted = 0usize;
+        // Every iteration that does not return accepts a step, so `it` counts accepted steps.
         for it in 0..self.settings.max_iterations {
             let m = self.linearize();
             if !self.qp.solve(m, &mut self.qp_x) {
-                let outcome = if accepted == 0 {
+                let outcome = if it == 0 {
                     Outcome::Failed
                 } else {
                     Outcome::MaxIterations
@@ -820,7 +820,7 @@ impl SqpController {
                 alpha *= 0.5;
             }
             let Some(ft) = found else {
-                let outcome = if accepted == 0 {
+                let outcome = if it == 0 {
                     Outcome::Failed
                 } else {
                     Outcome::Converged
@@ -828,7 +828,6 @@ impl SqpController {
                 return (outcome, it + 1);
             };
             std::mem::swap(&mut self.u, &mut self.trial);
-            accepted += 1;
             let decrease = (f - ft) / f.abs().max(1.0);
             f = ft;
             if decrease <= tol || alpha * step_norm <= tol * u_norm {

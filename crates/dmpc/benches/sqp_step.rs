@@ -1,0 +1,63 @@
+//! One SQP-DMPC agent-step with the paper's settings (N_p = 7, three neighbours' messages, two
+//! obstacles), cold (random initial guess, the paper's) and warm (from the shifted previous
+//! solution), beside a PSO solve (50 × 5) of the same problem.
+//!
+//! `cargo bench -p mwmr-dmpc --bench sqp_step`
+
+#[path = "support/gap_problems.rs"]
+mod gap_problems;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use dmpc::sqp::{SqpController, SqpSettings};
+use dmpc::{Controller, DmpcSettings, Plan, Problem};
+use mwmr_model::{RobotModel, RobotParams};
+use pso::{Pso, PsoOptions};
+use std::hint::black_box;
+
+fn bench(c: &mut Criterion) {
+    let model = RobotModel::new(RobotParams::default()).expect("paper parameters");
+    let dmpc = DmpcSettings::default();
+    // A follower near obstacle 1 with three neighbours (case 2 of the gap study).
+    let cases = gap_problems::cases(&model, dmpc.horizon, 20, 2024);
+    let case = &cases[1];
+    let obs = case.observation();
+    let mut plan = Plan::default();
+
+    let mut cold =
+        SqpController::new(case.id, model.clone(), &dmpc, &SqpSettings::default(), 1).expect("ok");
+    c.bench_function("sqp_agent_step_cold", |b| {
+        b.iter(|| black_box(cold.solve(black_box(&obs), &mut plan)))
+    });
+
+    let warm_settings = SqpSettings {
+        warm_start: true,
+        ..SqpSettings::default()
+    };
+    let mut warm =
+        SqpController::new(case.id, model.clone(), &dmpc, &warm_settings, 1).expect("ok");
+    warm.solve(&obs, &mut plan);
+    c.bench_function("sqp_agent_step_warm", |b| {
+        b.iter(|| black_box(warm.solve(black_box(&obs), &mut plan)))
+    });
+
+    let mut problem = Problem::new(model.clone(), &dmpc).expect("ok");
+    problem.update(&obs);
+    let (lo, hi) = (model.params().torque_min, model.params().torque_max);
+    let dim = problem.dim();
+    let mut swarm = Pso::new(&vec![lo; dim], &vec![hi; dim], PsoOptions::default()).expect("ok");
+    let mut seed = 0;
+    c.bench_function("pso_50x5_same_problem", |b| {
+        b.iter(|| {
+            seed += 1;
+            black_box(
+                swarm
+                    .minimize(&|u: &[f64]| problem.cost(u), &[], seed)
+                    .expect("solves")
+                    .best_cost,
+            )
+        })
+    });
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
