@@ -126,3 +126,52 @@ fn head_on_crossing_keeps_the_safe_distance() {
     let last = rec.states.last().expect("states");
     assert!(last[1].pose.x < last[0].pose.x, "follower did not pass");
 }
+
+#[test]
+fn a_formation_change_moves_the_followers_to_their_new_slots() {
+    // Triangle until t = 1.5 s, then a column: each robot switches its own offset.
+    let new = vec![[0.0, 0.0], [-0.6, 0.0], [-1.2, 0.0]];
+    let s = Scenario {
+        name: "reconfigure".into(),
+        duration: 5.0,
+        robots: vec![
+            robot(1, [0.0, 0.0], 0.0, true),
+            robot(2, [-0.7, 0.5], 0.0, false),
+            robot(3, [-0.7, -0.5], 0.0, false),
+        ],
+        formation: Formation {
+            offsets: vec![[0.0, 0.0], [-0.7, 0.5], [-0.7, -0.5]],
+            changes: vec![dmpc::FormationChange {
+                time: 1.5,
+                offsets: new.clone(),
+            }],
+        },
+        reference: Some(Reference::Line {
+            start: [0.0, 0.0],
+            velocity: [0.3, 0.0],
+            heading: 0.0,
+        }),
+        plant: exact_plant(),
+        ..Scenario::default()
+    };
+    let rec = go(&s);
+    // The recorded targets switch at 1.5 s.
+    let k_switch = (1.5_f64 / 0.025).round() as usize;
+    approx::assert_relative_eq!(rec.desired[k_switch][2].y, 0.0, epsilon = 1e-12);
+    approx::assert_relative_eq!(rec.desired[k_switch - 1][2].y, -0.5, epsilon = 1e-12);
+    let tail = rec.time.len() - 40;
+    for i in 1..3 {
+        let mut sum = 0.0;
+        for k in tail..rec.time.len() {
+            let x = &rec.states[k];
+            let rel = [x[i].pose.x - x[0].pose.x, x[i].pose.y - x[0].pose.y];
+            sum += ((rel[0] - new[i][0]).powi(2) + (rel[1] - new[i][1]).powi(2)).sqrt();
+        }
+        let err = sum / 40.0;
+        assert!(
+            err < 0.1,
+            "follower {i} is on average {err} m from its new slot"
+        );
+    }
+    assert!(rec.summary.min_robot_distance.expect("three robots") >= s.dmpc.r_coll);
+}
