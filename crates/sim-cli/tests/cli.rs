@@ -271,7 +271,7 @@ fn compare_shows_the_papers_table() {
 fn ctrl_c_stops_the_run_and_writes_nothing() {
     let dir = scratch("sigint");
     let p = root().join("scenarios/example3.toml");
-    let mut child = bin()
+    let child = bin()
         .args([
             "run",
             p.to_str().expect("utf-8 path"),
