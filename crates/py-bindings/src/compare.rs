@@ -18,12 +18,16 @@ fn controllers_arg(controllers: &Bound<'_, PyAny>) -> PyResult<Vec<ControllerKin
     } else {
         controllers
             .try_iter()
-            .map_err(|_| PyTypeError::new_err("`controllers` must be a string or an iterable of strings"))?
+            .map_err(|_| {
+                PyTypeError::new_err("`controllers` must be a string or an iterable of strings")
+            })?
             .map(|c| c.and_then(|c| c.extract::<String>()))
             .collect::<PyResult<_>>()?
     };
     if names.is_empty() {
-        return Err(Kind::Scenario.err("`controllers` is empty: expected at least one of pso, sqp, pid"));
+        return Err(
+            Kind::Scenario.err("`controllers` is empty: expected at least one of pso, sqp, pid")
+        );
     }
     names
         .iter()
@@ -39,7 +43,9 @@ fn seeds_arg(seeds: &Bound<'_, PyAny>, first: u64) -> PyResult<Vec<u64>> {
     } else {
         seeds
             .try_iter()
-            .map_err(|_| PyTypeError::new_err("`seeds` must be a count or an iterable of non-negative ints"))?
+            .map_err(|_| {
+                PyTypeError::new_err("`seeds` must be a count or an iterable of non-negative ints")
+            })?
             .map(|s| s.and_then(|s| s.extract::<u64>()))
             .collect::<PyResult<_>>()?
     };
@@ -49,7 +55,15 @@ fn seeds_arg(seeds: &Bound<'_, PyAny>, first: u64) -> PyResult<Vec<u64>> {
     Ok(list)
 }
 
-/// Runs every controller with every seed and returns the comparison table.
+/// Runs every controller with every seed and returns the comparison table as a dict.
+///
+/// ``controllers`` defaults to ``("pso", "sqp", "pid")``; ``seeds`` is a count ``n`` (the
+/// scenario's seed and the next ``n - 1``, as ``mwmr-sim compare --seeds n``; default 5) or an
+/// iterable of seeds. The dict equals ``mwmr-sim compare --json``: ``controllers`` holds each
+/// controller's mean ± std of the paper's indices beside the paper's value, ``runs`` one flat
+/// record per run (``pandas.DataFrame(table["runs"])``), ``paper`` the paper's table when the
+/// scenario names one. A run that fails is recorded in its row, not raised. The GIL is released;
+/// Ctrl-C stops with ``KeyboardInterrupt``.
 #[pyfunction]
 #[pyo3(signature = (scenario, controllers = None, seeds = None, *, progress = None))]
 pub(crate) fn compare<'py>(

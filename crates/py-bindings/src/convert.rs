@@ -1,6 +1,6 @@
 //! Conversions between Python objects, serde value trees and NumPy arrays. No logic lives here.
 
-use numpy::{PyArray1, PyArrayMethods};
+use numpy::{AllowTypeChange, PyArray1, PyArrayLike1, PyArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
@@ -85,10 +85,10 @@ pub(crate) fn py_to_json(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Value> 
         return Ok(Value::Array(items));
     }
     // NumPy scalars and other numbers: integers first (exact), then floats.
-    if obj.hasattr("__index__")? {
-        if let Ok(i) = obj.call_method0("__index__")?.extract::<i64>() {
-            return Ok(Value::Number(i.into()));
-        }
+    if obj.hasattr("__index__")?
+        && let Ok(i) = obj.call_method0("__index__")?.extract::<i64>()
+    {
+        return Ok(Value::Number(i.into()));
     }
     if obj.hasattr("__float__")? {
         return float_value(obj.call_method0("__float__")?.extract::<f64>()?, what);
@@ -119,4 +119,21 @@ pub(crate) fn array<'py>(
 ) -> PyResult<Bound<'py, PyAny>> {
     let flat = PyArray1::from_vec(py, data);
     Ok(flat.reshape(shape.to_vec())?.into_any())
+}
+
+/// A 1-D array of floats from any array-like (list, tuple, NumPy array of any real dtype).
+/// Strings and objects that are not numbers are a `TypeError` naming `what` (NumPy itself
+/// would report some of them as `ValueError`).
+pub(crate) fn float_vector(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Vec<f64>> {
+    let wrong = |detail: String| {
+        PyTypeError::new_err(format!("`{what}` must be a 1-D array of floats: {detail}"))
+    };
+    if obj.is_instance_of::<PyString>() {
+        return Err(wrong("found a str".to_owned()));
+    }
+    let array: PyArrayLike1<'_, f64, AllowTypeChange> = match obj.extract() {
+        Ok(a) => a,
+        Err(e) => return Err(wrong(e.value(obj.py()).to_string())),
+    };
+    Ok(array.as_array().iter().copied().collect())
 }

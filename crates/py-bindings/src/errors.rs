@@ -70,23 +70,26 @@ impl Kind {
 
     /// The class object, made on first use.
     pub(crate) fn type_object(self, py: Python<'_>) -> PyResult<Bound<'_, PyType>> {
-        let ty = self.cell().get_or_try_init(py, || -> PyResult<Py<PyType>> {
-            let bases = match self {
-                Kind::Mwmr => PyTuple::new(py, [py.get_type::<PyException>()])?,
-                _ => PyTuple::new(
-                    py,
-                    [Kind::Mwmr.type_object(py)?, py.get_type::<PyValueError>()],
-                )?,
-            };
-            let namespace = PyDict::new(py);
-            namespace.set_item("__module__", "mwmr")?;
-            namespace.set_item("__doc__", self.doc())?;
-            let class = py
-                .import("builtins")?
-                .getattr("type")?
-                .call1((self.name(), bases, namespace))?;
-            Ok(class.cast_into::<PyType>()?.unbind())
-        })?;
+        let ty = self
+            .cell()
+            .get_or_try_init(py, || -> PyResult<Py<PyType>> {
+                let bases = match self {
+                    Kind::Mwmr => PyTuple::new(py, [py.get_type::<PyException>()])?,
+                    _ => PyTuple::new(
+                        py,
+                        [Kind::Mwmr.type_object(py)?, py.get_type::<PyValueError>()],
+                    )?,
+                };
+                let namespace = PyDict::new(py);
+                namespace.set_item("__module__", "mwmr")?;
+                namespace.set_item("__doc__", self.doc())?;
+                let class = py.import("builtins")?.getattr("type")?.call1((
+                    self.name(),
+                    bases,
+                    namespace,
+                ))?;
+                Ok(class.cast_into::<PyType>()?.unbind())
+            })?;
         Ok(ty.bind(py).clone())
     }
 

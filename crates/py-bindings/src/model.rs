@@ -2,15 +2,14 @@
 
 use mwmr_model::nalgebra::{Dim, Matrix, RawStorage, Vector3};
 use mwmr_model::{
-    Integrator, Plant, PlantSettings, RobotModel, RobotParams, State, UncertaintyMode,
-    WheelSpeeds,
+    Integrator, Plant, PlantSettings, RobotModel, RobotParams, State, UncertaintyMode, WheelSpeeds,
 };
-use numpy::{AllowTypeChange, PyArray1, PyArrayLike1};
+use numpy::PyArray1;
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::{array, json_to_py, py_to_json};
+use crate::convert::{array, float_vector, json_to_py, py_to_json};
 use crate::errors::{Kind, model_err};
 
 /// A matrix as a row-major NumPy array of its shape.
@@ -29,26 +28,18 @@ pub(crate) fn matrix<'py, R: Dim, C: Dim, S: RawStorage<f64, R, C>>(
 }
 
 /// The entries of a 1-D array-like of length `N`; `ModelError` naming `what` otherwise.
-fn fixed<const N: usize>(
-    value: &PyArrayLike1<'_, f64, AllowTypeChange>,
-    what: &str,
-    layout: &str,
-) -> PyResult<[f64; N]> {
-    let view = value.as_array();
-    if view.len() != N {
-        return Err(Kind::Model.err(format!(
+fn fixed<const N: usize>(value: &Arg<'_>, what: &str, layout: &str) -> PyResult<[f64; N]> {
+    let values = float_vector(value, what)?;
+    <[f64; N]>::try_from(values.as_slice()).map_err(|_| {
+        Kind::Model.err(format!(
             "`{what}` must have {N} entries ({layout}), found {}",
-            view.len()
-        )));
-    }
-    let mut out = [0.0; N];
-    for (o, v) in out.iter_mut().zip(view.iter()) {
-        *o = *v;
-    }
-    Ok(out)
+            values.len()
+        ))
+    })
 }
 
-type Arg<'py> = PyArrayLike1<'py, f64, AllowTypeChange>;
+/// An array-like argument, converted by [`fixed`] (which names it in errors).
+type Arg<'py> = Bound<'py, PyAny>;
 
 const STATE: &str = "x, y, theta, q1..q4 wheel speeds";
 const WHEELS: &str = "one per wheel";
@@ -200,7 +191,12 @@ impl PyRobotModel {
 
     /// Time derivative of ``state`` under ``torque`` (used as given, not saturated):
     /// ``(ẋ, ẏ, θ̇) = T(θ) J⁺ q̇`` (8) and ``q̈ = M_n⁻¹ (u − H_n R_w² q̇ − F(q̇) R_w)`` (13).
-    fn derivative<'py>(&self, py: Python<'py>, state: Arg<'py>, torque: Arg<'py>) -> PyResult<Bound<'py, PyAny>> {
+    fn derivative<'py>(
+        &self,
+        py: Python<'py>,
+        state: Arg<'py>,
+        torque: Arg<'py>,
+    ) -> PyResult<Bound<'py, PyAny>> {
         let s = state_arg(&state)?;
         let u = wheels_arg(&torque, "torque")?;
         Ok(state_out(py, &self.model.derivative(&s, &u)))
@@ -229,7 +225,9 @@ impl PyRobotModel {
             None => self.model.predict(&s, &u, method),
             Some(dt) if dt.is_finite() && dt > 0.0 => self.plant.advance(&s, &u, 0.0, dt),
             Some(dt) => {
-                return Err(Kind::Model.err(format!("`dt` must be a finite number > 0, found {dt}")));
+                return Err(
+                    Kind::Model.err(format!("`dt` must be a finite number > 0, found {dt}"))
+                );
             }
         };
         Ok(state_out(py, &next))
@@ -242,28 +240,61 @@ impl PyRobotModel {
     }
 
     /// World-frame velocity ``T(θ) J⁺ q̇`` (8).
-    fn world_velocity<'py>(&self, py: Python<'py>, theta: f64, q_dot: Arg<'py>) -> PyResult<Bound<'py, PyAny>> {
+    fn world_velocity<'py>(
+        &self,
+        py: Python<'py>,
+        theta: f64,
+        q_dot: Arg<'py>,
+    ) -> PyResult<Bound<'py, PyAny>> {
         let q = wheels_arg(&q_dot, "q_dot")?;
-        Ok(vector_out(py, self.model.world_velocity(theta, &q).as_slice()))
+        Ok(vector_out(
+            py,
+            self.model.world_velocity(theta, &q).as_slice(),
+        ))
     }
 
     /// Wheel speeds ``J ẋ_b`` (3) for a body-frame velocity (3,).
-    fn wheel_speeds_for_body_velocity<'py>(&self, py: Python<'py>, velocity: Arg<'py>) -> PyResult<Bound<'py, PyAny>> {
+    fn wheel_speeds_for_body_velocity<'py>(
+        &self,
+        py: Python<'py>,
+        velocity: Arg<'py>,
+    ) -> PyResult<Bound<'py, PyAny>> {
         let v = body_arg(&velocity, "velocity")?;
-        Ok(vector_out(py, self.model.wheel_speeds_for_body_velocity(&v).as_slice()))
+        Ok(vector_out(
+            py,
+            self.model.wheel_speeds_for_body_velocity(&v).as_slice(),
+        ))
     }
 
     /// Wheel speeds for a world-frame velocity (3,) at heading ``theta``.
-    fn wheel_speeds_for_world_velocity<'py>(&self, py: Python<'py>, theta: f64, velocity: Arg<'py>) -> PyResult<Bound<'py, PyAny>> {
+    fn wheel_speeds_for_world_velocity<'py>(
+        &self,
+        py: Python<'py>,
+        theta: f64,
+        velocity: Arg<'py>,
+    ) -> PyResult<Bound<'py, PyAny>> {
         let v = body_arg(&velocity, "velocity")?;
-        Ok(vector_out(py, self.model.wheel_speeds_for_world_velocity(theta, &v).as_slice()))
+        Ok(vector_out(
+            py,
+            self.model
+                .wheel_speeds_for_world_velocity(theta, &v)
+                .as_slice(),
+        ))
     }
 
     /// Wheel accelerations ``q̈`` of eq (13) for wheel speeds and torque (not saturated).
-    fn wheel_accelerations<'py>(&self, py: Python<'py>, q_dot: Arg<'py>, torque: Arg<'py>) -> PyResult<Bound<'py, PyAny>> {
+    fn wheel_accelerations<'py>(
+        &self,
+        py: Python<'py>,
+        q_dot: Arg<'py>,
+        torque: Arg<'py>,
+    ) -> PyResult<Bound<'py, PyAny>> {
         let q = wheels_arg(&q_dot, "q_dot")?;
         let u = wheels_arg(&torque, "torque")?;
-        Ok(vector_out(py, self.model.wheel_accelerations(&q, &u).as_slice()))
+        Ok(vector_out(
+            py,
+            self.model.wheel_accelerations(&q, &u).as_slice(),
+        ))
     }
 
     /// The torque clamped to ``[torque_min, torque_max]``.

@@ -13,7 +13,7 @@ use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::convert::py_to_json;
+use crate::convert::{float_vector, py_to_json};
 use crate::errors::{Kind, pso_err};
 
 /// The result of :func:`pso_minimize`.
@@ -97,8 +97,8 @@ fn build_options(
             }
         }
     }
-    let options: PsoOptions = serde_json::from_value(tree)
-        .map_err(|e| Kind::Pso.err(format!("invalid options: {e}")))?;
+    let options: PsoOptions =
+        serde_json::from_value(tree).map_err(|e| Kind::Pso.err(format!("invalid options: {e}")))?;
     options.validate().map_err(|e| pso_err(&e))?;
     Ok(options)
 }
@@ -123,14 +123,25 @@ fn warm_starts(x0: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<Vec<f64>>> {
 }
 
 /// Minimises ``fun`` over the box ``[lower, upper]`` with the particle swarm of Algorithm 2.
+///
+/// ``fun(x)`` takes a point, shape ``(dim,)``, and returns its cost; with ``batch=True`` it
+/// takes the points as rows, shape ``(n, dim)``, and returns ``n`` costs. NaN and infinite
+/// costs count as ``+inf``. ``particles`` × ``iterations`` evaluations are made; ``seed`` makes
+/// the result reproducible; ``x0`` gives warm starts (one point or one per row) that replace
+/// the first particles. Further keywords are :class:`PsoOptions` fields of the Rust crate:
+/// ``w_max``, ``w_min``, ``c1``, ``c2``, ``velocity_limit`` (fraction of each range),
+/// ``gbest_update`` (``"synchronous"`` or ``"sequential"``).
+///
+/// An exception raised by ``fun`` stops the evaluations and is raised again, unchanged.
+/// Bad bounds or options raise :class:`PsoError`; a non-callable ``fun`` ``TypeError``.
 #[pyfunction]
 #[pyo3(signature = (fun, lower, upper, *, particles = 50, iterations = 100, seed = 0, batch = false, x0 = None, **options))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn pso_minimize(
     py: Python<'_>,
     fun: &Bound<'_, PyAny>,
-    lower: PyArrayLike1<'_, f64, AllowTypeChange>,
-    upper: PyArrayLike1<'_, f64, AllowTypeChange>,
+    lower: &Bound<'_, PyAny>,
+    upper: &Bound<'_, PyAny>,
     particles: usize,
     iterations: usize,
     seed: u64,
@@ -151,8 +162,8 @@ pub(crate) fn pso_minimize(
              interpreter); vectorise it with `batch=True` instead",
         ));
     }
-    let lower = lower.as_slice()?.to_vec();
-    let upper = upper.as_slice()?.to_vec();
+    let lower = float_vector(lower, "lower")?;
+    let upper = float_vector(upper, "upper")?;
     let starts = warm_starts(x0)?;
     let start_refs: Vec<&[f64]> = starts.iter().map(Vec::as_slice).collect();
     let mut swarm = Pso::new(&lower, &upper, options).map_err(|e| pso_err(&e))?;
@@ -160,10 +171,10 @@ pub(crate) fn pso_minimize(
     let solution = if batch {
         let mut failure: Option<PyErr> = None;
         let mut objective = |positions: &[f64], dim: usize, costs: &mut [f64]| {
-            if failure.is_none() {
-                if let Err(e) = call_batch(py, fun, positions, dim, costs) {
-                    failure = Some(e);
-                }
+            if failure.is_none()
+                && let Err(e) = call_batch(py, fun, positions, dim, costs)
+            {
+                failure = Some(e);
             }
             if failure.is_some() {
                 costs.fill(f64::INFINITY);
@@ -181,14 +192,20 @@ pub(crate) fn pso_minimize(
         let callable: Py<PyAny> = fun.clone().unbind();
         let failure: Mutex<Option<PyErr>> = Mutex::new(None);
         let objective = |x: &[f64]| -> f64 {
-            let mut slot = failure.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+            let mut slot = failure
+                .lock()
+                .unwrap_or_else(std::sync::PoisonError::into_inner);
             if slot.is_some() {
                 return f64::INFINITY;
             }
             // Serial (checked above): this runs on the calling thread, which holds the GIL.
             Python::attach(|py| {
                 let point = PyArray1::from_slice(py, x);
-                match callable.bind(py).call1((point,)).and_then(|c| c.extract::<f64>()) {
+                match callable
+                    .bind(py)
+                    .call1((point,))
+                    .and_then(|c| c.extract::<f64>())
+                {
                     Ok(cost) => cost,
                     Err(e) => {
                         *slot = Some(e);
@@ -243,7 +260,9 @@ fn call_batch(
 
 fn result(py: Python<'_>, solution: Solution) -> PyResult<PsoResult> {
     Ok(PsoResult {
-        x: PyArray1::from_vec(py, solution.best_position).into_any().unbind(),
+        x: PyArray1::from_vec(py, solution.best_position)
+            .into_any()
+            .unbind(),
         fun: solution.best_cost,
         history: PyArray1::from_vec(py, solution.history).into_any().unbind(),
         evaluations: solution.evaluations,

@@ -49,11 +49,13 @@ pub(crate) fn detached<T: Send>(
     progress: Option<&Bound<'_, PyAny>>,
     work: impl FnOnce(&mut dyn FnMut(usize, usize) -> bool) -> Result<T, DmpcError> + Send,
 ) -> PyResult<T> {
-    let progress: Option<Py<PyAny>> = progress.filter(|p| !p.is_none()).map(|p| p.clone().unbind());
+    let progress: Option<Py<PyAny>> = progress
+        .filter(|p| !p.is_none())
+        .map(|p| p.clone().unbind());
     let mut stopped: Option<PyErr> = None;
     let outcome = py.detach(|| {
         let mut on_step = |done: usize, total: usize| -> bool {
-            if done % CHECK_EVERY != 0 && done != total {
+            if !done.is_multiple_of(CHECK_EVERY) && done != total {
                 return true;
             }
             let checked = Python::attach(|py| {
@@ -173,7 +175,9 @@ pub(crate) fn record_to_run(
     let pairs = record.pairs.len();
     let summary = serde_json::to_value(&record.summary)
         .map_err(|e| Kind::Mwmr.err(format!("cannot write the summary: {e}")))?;
-    let poses = flat(&record.states, 3, |s, o| o.extend_from_slice(s.pose.as_slice()));
+    let poses = flat(&record.states, 3, |s, o| {
+        o.extend_from_slice(s.pose.as_slice())
+    });
     let wheels = flat(&record.states, 4, |s, o| {
         o.extend_from_slice(s.wheel_speeds.as_slice());
     });
@@ -205,6 +209,16 @@ pub(crate) fn record_to_run(
 }
 
 /// Runs ``scenario`` in closed loop and returns its :class:`Run`.
+///
+/// ``scenario`` is a :class:`Scenario` or the path of a scenario file. ``controller``
+/// (``"pso"``, ``"sqp"`` or ``"pid"``) and ``seed`` default to the scenario's own, as on the
+/// command line; ``run.summary`` then equals ``mwmr-sim run SCENARIO --json`` for the same
+/// controller and seed (all but the timing fields ``solve_time_us`` and ``wall_time_s``).
+/// ``progress(done, total)`` is called every 50 steps. The GIL is released during the run;
+/// Ctrl-C stops it with ``KeyboardInterrupt``.
+///
+/// Raises :class:`ScenarioError` for a scenario or controller that cannot be run, and
+/// ``TypeError`` for arguments of the wrong type.
 #[pyfunction]
 #[pyo3(signature = (scenario, controller = None, seed = None, *, progress = None))]
 pub(crate) fn run(

@@ -27,7 +27,11 @@ enum Segment {
 
 /// `robots[0].position` → `robots`, `0`, `position`.
 fn parse_path(path: &str) -> PyResult<Vec<Segment>> {
-    let bad = || PyKeyError::new_err(format!("invalid setting path `{path}`: expected e.g. `pso.particles` or `robots[0].position`"));
+    let bad = || {
+        PyKeyError::new_err(format!(
+            "invalid setting path `{path}`: expected e.g. `pso.particles` or `robots[0].position`"
+        ))
+    };
     let mut segments = Vec::new();
     for part in path.split('.') {
         let (key, mut rest) = match part.find('[') {
@@ -40,7 +44,10 @@ fn parse_path(path: &str) -> PyResult<Vec<Segment>> {
         segments.push(Segment::Key(key.to_owned()));
         while !rest.is_empty() {
             let close = rest.find(']').ok_or_else(bad)?;
-            let index: usize = rest.get(1..close).and_then(|s| s.parse().ok()).ok_or_else(bad)?;
+            let index: usize = rest
+                .get(1..close)
+                .and_then(|s| s.parse().ok())
+                .ok_or_else(bad)?;
             segments.push(Segment::Index(index));
             rest = &rest[close + 1..];
             if !rest.is_empty() && !rest.starts_with('[') {
@@ -209,9 +216,8 @@ impl PyScenario {
     }
 
     fn tree(&self) -> PyResult<Value> {
-        Value::try_from(&self.inner).map_err(|e| {
-            Kind::Scenario.err(format!("cannot write the scenario as TOML: {e}"))
-        })
+        Value::try_from(&self.inner)
+            .map_err(|e| Kind::Scenario.err(format!("cannot write the scenario as TOML: {e}")))
     }
 
     /// Applies `changes` (path, value) to a copy of the tree and replaces the scenario with the
@@ -222,22 +228,28 @@ impl PyScenario {
             let segments = parse_path(&path)?;
             assign(&mut tree, &segments, json_to_toml(value))?;
         }
-        let text = toml::to_string(&tree).map_err(|e| {
-            Kind::Scenario.err(format!("cannot write the scenario as TOML: {e}"))
-        })?;
+        let text = toml::to_string(&tree)
+            .map_err(|e| Kind::Scenario.err(format!("cannot write the scenario as TOML: {e}")))?;
         self.inner = Scenario::from_toml_str(&text, &self.origin).map_err(|e| change_error(&e))?;
         Ok(())
     }
 
     /// The value at `path` as Python objects (tables as dicts).
-    pub(crate) fn get_value<'py>(&self, py: Python<'py>, path: &str) -> PyResult<Bound<'py, PyAny>> {
+    pub(crate) fn get_value<'py>(
+        &self,
+        py: Python<'py>,
+        path: &str,
+    ) -> PyResult<Bound<'py, PyAny>> {
         let tree = self.tree()?;
         toml_to_py(py, lookup(&tree, &parse_path(path)?)?)
     }
 
     fn is_table(&self, path: &str) -> PyResult<bool> {
         let tree = self.tree()?;
-        Ok(matches!(lookup(&tree, &parse_path(path)?)?, Value::Table(_)))
+        Ok(matches!(
+            lookup(&tree, &parse_path(path)?)?,
+            Value::Table(_)
+        ))
     }
 
     fn set_value(&mut self, path: &str, value: &Bound<'_, PyAny>) -> PyResult<()> {
@@ -260,9 +272,9 @@ impl PyScenario {
             .into_any()
             .unbind()),
             Ok(false) => Ok(this.get_value(py, &path)?.unbind()),
-            Err(e) if e.is_instance_of::<PyKeyError>(py) => {
-                Err(PyAttributeError::new_err(format!("the scenario has no setting `{path}`")))
-            }
+            Err(e) if e.is_instance_of::<PyKeyError>(py) => Err(PyAttributeError::new_err(
+                format!("the scenario has no setting `{path}`"),
+            )),
             Err(e) => Err(e),
         }
     }
@@ -438,8 +450,18 @@ impl PyScenario {
             _ => Vec::new(),
         };
         for extra in [
-            "load", "from_toml", "from_dict", "to_toml", "to_dict", "validate", "get", "set",
-            "update", "copy", "steps", "obstacles",
+            "load",
+            "from_toml",
+            "from_dict",
+            "to_toml",
+            "to_dict",
+            "validate",
+            "get",
+            "set",
+            "update",
+            "copy",
+            "steps",
+            "obstacles",
         ] {
             names.push(extra.to_owned());
         }
@@ -521,6 +543,10 @@ impl Section {
     }
 
     fn __repr__(&self, py: Python<'_>) -> PyResult<String> {
-        Ok(format!("Section({:?}, {})", self.path, self.to_dict(py)?.repr()?))
+        Ok(format!(
+            "Section({:?}, {})",
+            self.path,
+            self.to_dict(py)?.repr()?
+        ))
     }
 }

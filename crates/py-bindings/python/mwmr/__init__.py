@@ -13,6 +13,8 @@ matplotlib: ``pip install mwmr[plot]``), imported only when used.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from mwmr._mwmr import (
     ModelError,
     MwmrError,
@@ -27,6 +29,9 @@ from mwmr._mwmr import (
     pso_minimize,
     run,
 )
+
+if TYPE_CHECKING:  # at runtime `plot` is imported on first use (see __getattr__ below)
+    from mwmr import plot as plot
 
 __all__ = [
     "ModelError",

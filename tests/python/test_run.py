@@ -1,0 +1,167 @@
+"""Closed-loop runs: the summary equals the command line's, arrays have the documented shapes,
+and Ctrl-C stops a run."""
+
+from __future__ import annotations
+
+import os
+import signal
+import threading
+import time
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+import pytest
+from conftest import EXAMPLES, without_timing
+
+import mwmr
+
+SHORT = 2.0  # s: 80 sampling periods, enough for every part of the loop to act
+
+
+def short(path: Path) -> mwmr.Scenario:
+    s = mwmr.Scenario.load(path)
+    s.duration = SHORT
+    return s
+
+
+@pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.stem)
+def test_summary_equals_the_command_lines(
+    path: Path, tmp_path: Path, cli: Callable[..., Any]
+) -> None:
+    s = short(path)
+    file = tmp_path / path.name
+    file.write_text(s.to_toml())
+    r = mwmr.run(s)
+    expected = cli("run", str(file))
+    assert set(r.summary) == set(expected)
+    # Bit-identical: the same Rust code with the same seed (JSON floats round-trip exactly).
+    assert without_timing(r.summary) == without_timing(expected)
+    assert r.summary["seed"] == s.seed
+    assert r.summary["controller"] == s.controller
+
+
+def test_seed_and_controller_arguments_match_the_command_line(
+    tmp_path: Path, cli: Callable[..., Any]
+) -> None:
+    s = short(EXAMPLES[0])
+    file = tmp_path / "s.toml"
+    file.write_text(s.to_toml())
+    r = mwmr.run(file, controller="pid", seed=7)
+    expected = cli("run", str(file), "--controller", "pid", "--seed", "7")
+    assert without_timing(r.summary) == without_timing(expected)
+    assert (r.controller, r.seed) == ("pid", 7)
+
+
+def test_runs_are_reproducible_and_seeds_matter() -> None:
+    s = short(EXAMPLES[0])
+    a, b, c = mwmr.run(s, seed=3), mwmr.run(s, seed=3), mwmr.run(s, seed=4)
+    np.testing.assert_array_equal(a.poses, b.poses)
+    assert not np.array_equal(a.poses, c.poses)
+
+
+@pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.stem)
+def test_arrays_have_the_documented_shapes(path: Path) -> None:
+    s = short(path)
+    r = mwmr.run(s)
+    n, m = s.steps, len(s.robots)
+    p = m * (m - 1) // 2
+    shapes = {
+        "time": (n + 1,),
+        "poses": (n + 1, m, 3),
+        "wheel_speeds": (n + 1, m, 4),
+        "torques": (n, m, 4),
+        "desired_poses": (n + 1, m, 3),
+        "distances": (n + 1, p),
+        "clearances": (n + 1, m),
+        "consensus_error": (n + 1,),
+        "solve_time_us": (n, m),
+    }
+    for name, shape in shapes.items():
+        a = getattr(r, name)
+        assert isinstance(a, np.ndarray), name
+        assert a.dtype == np.float64, name
+        assert a.shape == shape, name
+    assert r.steps == n
+    assert r.robot_ids == [robot["id"] for robot in s.robots]
+    assert r.pairs == [(i, j) for i in range(m) for j in range(i + 1, m)]
+    assert r.obstacles == s.obstacles
+    assert r.scenario == s
+    # Independent facts: t_k = k t_s; the initial poses are the scenario's; the distances are
+    # those of the recorded positions.
+    np.testing.assert_allclose(r.time, np.arange(n + 1) * s.robot.sample_time, rtol=1e-12)
+    for i, robot in enumerate(s.robots):
+        np.testing.assert_allclose(r.poses[0, i, :2], robot["position"])
+        assert r.poses[0, i, 2] == pytest.approx(robot["heading"])
+    for k, (i, j) in enumerate(r.pairs):
+        d = np.linalg.norm(r.poses[:, i, :2] - r.poses[:, j, :2], axis=1)
+        np.testing.assert_allclose(r.distances[:, k], d, rtol=1e-12, atol=1e-12)
+    assert r.summary["min_robot_distance"] == pytest.approx(r.distances.min())
+    limit = s.robot.torque_max
+    assert np.all(np.abs(r.torques) <= limit + 1e-12)
+
+
+def test_progress_is_reported() -> None:
+    calls: list[tuple[int, int]] = []
+    s = short(EXAMPLES[0])
+    mwmr.run(s, progress=lambda done, total: calls.append((done, total)))
+    assert calls[-1] == (s.steps, s.steps)
+    assert all(total == s.steps for _, total in calls)
+
+
+def test_an_exception_in_progress_stops_the_run() -> None:
+    def fail(done: int, total: int) -> None:
+        raise RuntimeError("stop here")
+
+    with pytest.raises(RuntimeError, match="stop here"):
+        mwmr.run(short(EXAMPLES[0]), progress=fail)
+
+
+def test_an_unknown_controller_is_a_scenario_error() -> None:
+    with pytest.raises(mwmr.ScenarioError, match="unknown controller"):
+        mwmr.run(short(EXAMPLES[0]), controller="lqr")
+    with pytest.raises(OverflowError):  # a seed is an unsigned 64-bit integer
+        mwmr.run(short(EXAMPLES[0]), seed=-1)
+    with pytest.raises(TypeError):
+        mwmr.run(short(EXAMPLES[0]), seed="one")  # type: ignore[arg-type]
+
+
+def test_ctrl_c_stops_a_long_run_with_keyboard_interrupt() -> None:
+    s = mwmr.Scenario.load(EXAMPLES[0])
+    s.duration = 600.0  # far longer than the test: the run must be stopped to end
+    timer = threading.Timer(0.5, os.kill, args=(os.getpid(), signal.SIGINT))
+    start = time.monotonic()
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            mwmr.run(s)
+    finally:
+        timer.cancel()
+    assert time.monotonic() - start < 30.0
+
+
+def test_the_gil_is_released_during_a_run() -> None:
+    # A Python thread keeps running while a run is in progress on the main thread; without
+    # the GIL released it would not run at all until the run ends.
+    ticks = 0
+    stop = threading.Event()
+
+    def count() -> None:
+        nonlocal ticks
+        while not stop.is_set():
+            ticks += 1
+            time.sleep(0.001)
+
+    s = mwmr.Scenario.load(EXAMPLES[0])
+    s.duration = 4.0
+    worker = threading.Thread(target=count)
+    worker.start()
+    try:
+        time.sleep(0.01)
+        before = ticks
+        mwmr.run(s)
+        during = ticks - before
+    finally:
+        stop.set()
+        worker.join()
+    assert during >= 10
