@@ -22,7 +22,7 @@ fn main() -> Result<(), mwmr_model::ModelError> {
             predicted = model.predict(&predicted, &u, Integrator::default());
             actual = plant.step(&actual, &u, k as f64 * t_s);
             k += 1;
-            if k % 4 == 0 {
+            if k.is_multiple_of(4) {
                 let (p, a) = (predicted.pose, actual.pose);
                 println!(
                     "{:5.2}  {name:<9}  | {:6.3} {:6.3} {:6.3} | {:6.3} {:6.3} {:6.3}",

@@ -194,12 +194,11 @@ impl Plant {
         self.disturbance.at(t)
     }
 
-    /// Time derivative of the plant state at time `t` under the (already saturated) torque.
-    fn derivative(&self, s: &State, u: &Torque, t: f64) -> State {
-        let drive = u + self.disturbance.at(t);
+    /// Time derivative of the plant state under the drive torque `u + u_d(t)`.
+    fn derivative(&self, s: &State, drive: &Torque) -> State {
         State {
             pose: rotate(s.pose[2], &(self.kinematics * s.wheel_speeds)),
-            wheel_speeds: self.wheels.accelerations(&s.wheel_speeds, &drive),
+            wheel_speeds: self.wheels.accelerations(&s.wheel_speeds, drive),
         }
     }
 
@@ -218,13 +217,14 @@ impl Plant {
                 self.wheels.friction[i] > 0.0 && state.wheel_speeds[i] * s.wheel_speeds[i] < 0.0
             })
         };
-        let k1 = self.derivative(state, &u, t);
+        let drive_mid = u + self.disturbance.at(t + 0.5 * dt);
+        let k1 = self.derivative(state, &(u + self.disturbance.at(t)));
         let s2 = add(state, &k1, 0.5 * dt);
-        let k2 = self.derivative(&s2, &u, t + 0.5 * dt);
+        let k2 = self.derivative(&s2, &drive_mid);
         let s3 = add(state, &k2, 0.5 * dt);
-        let k3 = self.derivative(&s3, &u, t + 0.5 * dt);
+        let k3 = self.derivative(&s3, &drive_mid);
         let s4 = add(state, &k3, dt);
-        let k4 = self.derivative(&s4, &u, t + dt);
+        let k4 = self.derivative(&s4, &(u + self.disturbance.at(t + dt)));
         let next = State {
             pose: state.pose + (k1.pose + (k2.pose + k3.pose) * 2.0 + k4.pose) * (dt / 6.0),
             wheel_speeds: state.wheel_speeds
@@ -235,8 +235,9 @@ impl Plant {
             return next;
         }
         // Friction event inside the sub-step: implicit friction impulse, trapezoidal pose.
-        let drive = u + self.disturbance.at(t + 0.5 * dt);
-        let v = self.wheels.velocity_step(&state.wheel_speeds, &drive, dt);
+        let v = self
+            .wheels
+            .velocity_step(&state.wheel_speeds, &drive_mid, dt);
         let body0 = self.kinematics * state.wheel_speeds;
         let body1 = self.kinematics * v;
         let theta1 = state.pose[2] + 0.5 * dt * (body0[2] + body1[2]);
