@@ -6,7 +6,8 @@ use std::time::Instant;
 
 use criterion::{Criterion, criterion_group};
 use mwmr_model::{
-    Integrator, Plant, PlantSettings, Pose, RobotModel, RobotParams, State, Torque, WheelSpeeds,
+    Integrator, Plant, PlantSettings, Pose, RobotModel, RobotParams, State, Torque,
+    UncertaintyMode, UncertaintySettings, WheelSpeeds,
 };
 
 fn bench(c: &mut Criterion) {
@@ -83,7 +84,19 @@ fn fastest_batches() {
     let rest = State::new(Pose::new(1.0, 2.0, 0.3), WheelSpeeds::zeros());
     let small = Torque::new(0.01, -0.02, 0.0, 0.015);
     println!("fastest of 300 batches (ns per call):");
-    let rows: [Row<'_>; 6] = [
+    let nominal = Plant::new(
+        model.clone(),
+        &PlantSettings {
+            uncertainty: UncertaintySettings {
+                mode: UncertaintyMode::None,
+                ..UncertaintySettings::default()
+            },
+            ..PlantSettings::default()
+        },
+        1,
+    )
+    .expect("valid");
+    let rows: [Row<'_>; 7] = [
         (
             "baseline/sin_cos",
             Box::new(|| {
@@ -124,6 +137,13 @@ fn fastest_batches() {
             "plant/step_10_rk4_substeps",
             Box::new(|| {
                 black_box(plant.step(black_box(&s), black_box(&u), black_box(0.5)));
+            }),
+            200,
+        ),
+        (
+            "plant/step_nominal_no_disturbance",
+            Box::new(|| {
+                black_box(nominal.step(black_box(&s), black_box(&u), black_box(0.5)));
             }),
             200,
         ),

@@ -31,7 +31,7 @@
 //! **Continuous time.** The same problem with `h → 0` gives the accelerations at a state where
 //! some wheels are exactly at rest: `q̈ = argmin ½‖a − a*‖²_M + Σ_{q̇_i = 0} f_i R_w |a_i|`, with
 //! `a*` the acceleration when the resting wheels feel no friction. This is what
-//! [`WheelDynamics::accelerations`] (and so the plant's Runge–Kutta stages) uses.
+//! [`crate::RobotModel::wheel_accelerations`] (and so the plant's Runge–Kutta stages) uses.
 
 use nalgebra::{Matrix4, Vector4};
 

@@ -10,9 +10,9 @@
 //!   effect on the first predicted pose, and the last torque none on any pose of the horizon.
 //! * [`Integrator::SemiImplicitEuler`] (default): `x_{k+1} = x_k + t_s T(θ_k) J⁺ q̇_{k+1}`. The
 //!   torque reaches the pose in the same step, which is what the cost (30) assumes
-//!   (`x(k+s+1|k)` is penalised together with `u(k+s|k)`), and the 7-step prediction error
-//!   against the RK4 plant is about half that of explicit Euler (figures in
-//!   `docs/paper-map.md`, "§2.1 Model").
+//!   (`x(k+s+1|k)` is penalised together with `u(k+s|k)`), and over a 7-step horizon of random
+//!   torques its position error against the RK4 plant is half that of explicit Euler, the
+//!   heading error about equal (figures in `docs/paper-map.md`, "§2.1 Model").
 //!
 //! Torques are saturated to `[torque_min, torque_max]` inside [`crate::RobotModel::predict`]
 //! (constraint (28)).

@@ -8,12 +8,13 @@
 //!
 //! **Integration.** [`Plant::step`] covers one sampling period `t_s` with `substeps` classical
 //! Runge–Kutta (RK4) steps under a zero-order-hold torque (saturated first). RK4 is fourth
-//! order where the friction signs do not change. When a wheel with static friction changes sign within a
-//! sub-step, in the final value or in any Runge–Kutta stage (static friction is discontinuous
-//! there), the sub-step is redone with the implicit
-//! friction impulse of the friction module (first order, exact stiction, no chatter), so that a
-//! wheel that friction can stop stops exactly at zero and stays there. Wheels exactly at rest
-//! get their static friction from its set in every RK4 stage.
+//! order where the friction signs do not change. When a wheel with static friction changes
+//! sign within a sub-step, in the final value or in any RK4 stage (static friction is
+//! discontinuous there), the sub-step is redone with the implicit friction impulse of the
+//! friction module (first order, exact stiction, no chatter), so that a wheel that friction
+//! can stop stops exactly at zero and stays there. Without this, RK4 averages the two friction
+//! signs and keeps a slowly turning wheel in a spurious orbit around zero, gaining energy.
+//! Wheels exactly at rest get their static friction from its set in every RK4 stage.
 //!
 //! ```
 //! use mwmr_model::{Plant, PlantSettings, RobotModel, RobotParams, State, Torque};
