@@ -6,6 +6,13 @@
 //! costs (26) and the relative gaps as a Markdown table.
 //!
 //! `cargo run --release -p mwmr-dmpc --example optimality_gap`
+//!
+//! With `-- --sqp-only` it skips PSO and prints SQP's solve times (the fastest of
+//! `REPEATS` identical solves, so the figures hold up on a busy machine), SQP iterations,
+//! clarabel's interior-point iterations and the costs reached, cold (the paper's random guess)
+//! and warm (from the cold solution shifted by one step), per case and in total;
+//! `SQP_TRACE=<case #>` also prints that case's cold iterations (`SqpController::trace`) to
+//! stderr.
 
 #[path = "../benches/support/gap_problems.rs"]
 mod gap_problems;
@@ -23,6 +30,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let dmpc = DmpcSettings::default();
     let n = dmpc.horizon;
     let cases = gap_problems::cases(&model, n, 20, 2024);
+    if std::env::args().any(|a| a == "--sqp-only") {
+        return sqp_only(&model, &dmpc, &cases);
+    }
     let (lo, hi) = (model.params().torque_min, model.params().torque_max);
     let lower = vec![lo; 4 * n];
     let upper = vec![hi; 4 * n];
@@ -151,5 +161,125 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     println!("- SQP warm solve: mean {m:.0} µs, median {p50:.0} µs, max {max:.0} µs");
     let (m, p50, max) = stats(&mut pso_us);
     println!("- PSO 50×5 solve: mean {m:.0} µs, median {p50:.0} µs, max {max:.0} µs");
+    Ok(())
+}
+
+/// Identical solves repeated to take the fastest (load on the machine only adds time).
+const REPEATS: usize = 3;
+
+/// SQP alone: per case and seed, the cold solve (paper: random guess) and the warm one (from
+/// the cold solution shifted by one step (24)), timed as the fastest of `REPEATS` identical
+/// solves on a controller whose clarabel solvers are already built.
+fn sqp_only(
+    model: &RobotModel,
+    dmpc: &DmpcSettings,
+    cases: &[gap_problems::Case],
+) -> Result<(), Box<dyn std::error::Error>> {
+    #[derive(Default)]
+    struct Acc {
+        us: Vec<f64>,
+        sqp: usize,
+        qp: u64,
+        cost: f64,
+        fallbacks: usize,
+    }
+    let mut cold = Acc::default();
+    let mut warm = Acc::default();
+    println!(
+        "| # | case | cold µs | cold SQP it | cold QP it | J cold | warm µs | warm SQP it | warm QP it | J warm |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|---|");
+    for (c, case) in cases.iter().enumerate() {
+        let obs = case.observation();
+        let mut problem = Problem::new(model.clone(), dmpc)?;
+        problem.update(&obs);
+        let mut row = [Acc::default(), Acc::default()];
+        for seed in 0..SEEDS {
+            let mut sqp =
+                SqpController::new(case.id, model.clone(), dmpc, &SqpSettings::default(), seed)?;
+            let mut plan = Plan::default();
+            sqp.solve(&obs, &mut plan); // builds the clarabel solvers this problem needs
+            let mut best = f64::INFINITY;
+            let mut stats = sqp.solve(&obs, &mut plan);
+            for _ in 0..REPEATS {
+                let t0 = Instant::now();
+                stats = sqp.solve(&obs, &mut plan);
+                best = best.min(t0.elapsed().as_secs_f64() * 1e6);
+            }
+            let qp: u64 = sqp.trace().iter().map(|t| u64::from(t.qp_iterations)).sum();
+            if std::env::var("SQP_TRACE").ok().as_deref() == Some(&(c + 1).to_string()) {
+                for t in sqp.trace() {
+                    eprintln!("{t:?}");
+                }
+                eprintln!("--");
+            }
+            let r = &mut row[0];
+            r.us.push(best);
+            r.sqp += stats.evaluations;
+            r.qp += qp;
+            r.cost += stats.cost;
+            r.fallbacks += usize::from(stats.status == dmpc::SolveStatus::Fallback);
+
+            let u = sqp.solution();
+            let dim = u.len();
+            let mut shifted = u[4..].to_vec();
+            shifted.extend_from_slice(&u[dim - 4..]);
+            let mut w =
+                SqpController::new(case.id, model.clone(), dmpc, &SqpSettings::default(), seed)?;
+            let (mut sol, mut status, mut iters) = w.minimize(&problem, &shifted);
+            let mut best = f64::INFINITY;
+            for _ in 0..REPEATS {
+                let t0 = Instant::now();
+                (sol, status, iters) = w.minimize(&problem, &shifted);
+                best = best.min(t0.elapsed().as_secs_f64() * 1e6);
+            }
+            let qp: u64 = w.trace().iter().map(|t| u64::from(t.qp_iterations)).sum();
+            let r = &mut row[1];
+            r.us.push(best);
+            r.sqp += iters;
+            r.qp += qp;
+            r.cost += problem.cost(&sol);
+            r.fallbacks += usize::from(status == dmpc::SolveStatus::Fallback);
+        }
+        let k = SEEDS as f64;
+        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+        println!(
+            "| {} | {} | {:.0} | {:.1} | {:.1} | {:.4e} | {:.0} | {:.1} | {:.1} | {:.4e} |",
+            c + 1,
+            case.label,
+            mean(&row[0].us),
+            row[0].sqp as f64 / k,
+            row[0].qp as f64 / k,
+            row[0].cost / k,
+            mean(&row[1].us),
+            row[1].sqp as f64 / k,
+            row[1].qp as f64 / k,
+            row[1].cost / k,
+        );
+        for (acc, r) in [&mut cold, &mut warm].into_iter().zip(row) {
+            acc.us.extend(r.us);
+            acc.sqp += r.sqp;
+            acc.qp += r.qp;
+            acc.cost += r.cost;
+            acc.fallbacks += r.fallbacks;
+        }
+    }
+    println!();
+    let solves = (cases.len() as u64 * SEEDS) as f64;
+    for (name, acc) in [("cold", &mut cold), ("warm", &mut warm)] {
+        acc.us.sort_by(f64::total_cmp);
+        let v = &acc.us;
+        println!(
+            "- SQP {name}: mean {:.0} µs, median {:.0} µs, max {:.0} µs; {:.2} SQP iterations, {:.1} QP iterations per solve ({:.1} per QP); mean cost {:.6e}; {} fallbacks",
+            v.iter().sum::<f64>() / v.len() as f64,
+            v[v.len() / 2],
+            v[v.len() - 1],
+            acc.sqp as f64 / solves,
+            acc.qp as f64 / solves,
+            acc.qp as f64 / acc.sqp.max(1) as f64,
+            acc.cost / solves,
+            acc.fallbacks
+        );
+    }
     Ok(())
 }

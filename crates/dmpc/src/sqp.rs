@@ -302,6 +302,11 @@ impl Linearization {
     }
 }
 
+/// clarabel's gap and feasibility tolerances for the inner QPs (its default 10⁻⁸ costs one or
+/// two more interior-point iterations per QP and buys nothing: the step is then scaled by the
+/// line search and the QP re-solved at the next iterate).
+const QP_TOLERANCE: f64 = 1e-7;
+
 /// One collision or obstacle term of the working set: `K (R − d)` when `d ≤ R`.
 #[derive(Clone, Copy, Debug)]
 struct Term {
@@ -387,11 +392,11 @@ impl QpData {
 }
 
 /// Clarabel solvers and QP data, one per working-set size, built on first use.
-#[derive(Default)]
 struct QpCache {
     data: Vec<Option<QpData>>,
     solvers: Vec<Option<QpSolver>>,
     qp_max_iterations: u32,
+    settings: DefaultSettings<f64>,
 }
 
 impl std::fmt::Debug for QpCache {
@@ -404,12 +409,19 @@ impl std::fmt::Debug for QpCache {
 }
 
 impl QpCache {
-    fn settings(&self) -> DefaultSettings<f64> {
+    /// clarabel's settings for the SQP's inner QPs (see the module docs, "QP solver settings").
+    fn settings(qp_max_iterations: u32) -> DefaultSettings<f64> {
         DefaultSettingsBuilder::default()
             .verbose(false)
             .presolve_enable(false)
             .input_sparse_dropzeros(false)
-            .max_iter(self.qp_max_iterations)
+            .max_iter(qp_max_iterations)
+            .tol_gap_abs(QP_TOLERANCE)
+            .tol_gap_rel(QP_TOLERANCE)
+            .tol_feas(QP_TOLERANCE)
+            .equilibrate_enable(false)
+            .iterative_refinement_enable(false)
+            .direct_solve_method("qdldl".to_string())
             .build()
             .unwrap_or_default()
     }
@@ -424,8 +436,8 @@ impl QpCache {
 
     /// Solves the QP currently in `data[m]`, writing the primal solution into `x`. Returns
     /// whether clarabel reports `Solved` or `AlmostSolved`.
-    fn solve(&mut self, m: usize, x: &mut Vec<f64>) -> bool {
-        let settings = self.settings();
+    fn solve(&mut self, m: usize, x: &mut Vec<f64>, iterations: &mut u32) -> bool {
+        *iterations = 0;
         let Some(data) = self.data.get(m).and_then(|d| d.as_ref()) else {
             return false;
         };
@@ -442,7 +454,7 @@ impl QpCache {
                     &data.a,
                     &data.b,
                     &data.cones,
-                    settings.clone(),
+                    self.settings.clone(),
                 )
                 .ok()
                 .map(|solver| QpSolver { solver });
@@ -460,6 +472,9 @@ impl QpCache {
                 continue;
             };
             let ran = catch_unwind(AssertUnwindSafe(|| s.solver.solve())).is_ok();
+            if ran {
+                *iterations += s.solver.solution.iterations;
+            }
             let ok =
                 ran && matches!(
                     s.solver.solution.status,
@@ -476,6 +491,23 @@ impl QpCache {
         }
         false
     }
+}
+
+/// One SQP iteration of the last solve ([`SqpController::trace`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SqpIteration {
+    /// The true cost (26) at the start of the iteration.
+    pub cost: f64,
+    /// Penalty terms in the QP's working set.
+    pub working_set: usize,
+    /// Interior-point iterations clarabel spent on this iteration's QP (both attempts).
+    pub qp_iterations: u32,
+    /// The decrease `m(0) − m(δ)` the QP model predicts (NaN if the QP failed).
+    pub predicted_decrease: f64,
+    /// `‖δ‖∞` of the QP step (NaN if the QP failed).
+    pub step_norm: f64,
+    /// The accepted step length (0 if none was accepted).
+    pub alpha: f64,
 }
 
 /// How [`SqpController::iterate`] ended.
@@ -534,6 +566,7 @@ pub struct SqpController {
     term_rows: Vec<f64>,
     qp: QpCache,
     qp_x: Vec<f64>,
+    trace: Vec<SqpIteration>,
 }
 
 impl SqpController {
@@ -578,9 +611,12 @@ impl SqpController {
             term_rows: Vec::new(),
             qp: QpCache {
                 qp_max_iterations: sqp.qp_max_iterations,
-                ..QpCache::default()
+                settings: QpCache::settings(sqp.qp_max_iterations),
+                data: Vec::new(),
+                solvers: Vec::new(),
             },
             qp_x: Vec::with_capacity(nu),
+            trace: Vec::with_capacity(sqp.max_iterations.min(1000)),
         })
     }
 
@@ -592,6 +628,11 @@ impl SqpController {
     /// The problem of the last solve (desired states, neighbours, obstacles).
     pub fn problem(&self) -> &Problem {
         &self.problem
+    }
+
+    /// The iterations of the last solve, in order (for diagnostics, tests and benchmarks).
+    pub fn trace(&self) -> &[SqpIteration] {
+        &self.trace
     }
 
     /// The solution of the last solve (`4·N_p` torques, `u[4s + w]`).
@@ -783,6 +824,7 @@ impl SqpController {
     fn iterate(&mut self) -> (Outcome, usize) {
         let tol = self.settings.tolerance;
         let nu = self.problem.dim();
+        self.trace.clear();
         let mut f = self.problem.cost(&self.u);
         if !f.is_finite() {
             return (Outcome::Failed, 0);
@@ -790,7 +832,17 @@ impl SqpController {
         // Every iteration that does not return accepts a step, so `it` counts accepted steps.
         for it in 0..self.settings.max_iterations {
             let m = self.linearize();
-            if !self.qp.solve(m, &mut self.qp_x) {
+            let mut qp_iterations = 0;
+            let solved = self.qp.solve(m, &mut self.qp_x, &mut qp_iterations);
+            self.trace.push(SqpIteration {
+                cost: f,
+                working_set: m,
+                qp_iterations,
+                predicted_decrease: f64::NAN,
+                step_norm: f64::NAN,
+                alpha: 0.0,
+            });
+            if !solved {
                 let outcome = if it == 0 {
                     Outcome::Failed
                 } else {
@@ -801,6 +853,10 @@ impl SqpController {
             let pred = self.predicted_decrease(m);
             let u_norm = self.u.iter().fold(1.0_f64, |a, v| a.max(v.abs()));
             let step_norm = self.qp_x[..nu].iter().fold(0.0_f64, |a, v| a.max(v.abs()));
+            if let Some(last) = self.trace.last_mut() {
+                last.predicted_decrease = pred;
+                last.step_norm = step_norm;
+            }
             if pred <= tol * f.abs().max(1.0) || step_norm <= tol * u_norm {
                 return (Outcome::Converged, it + 1);
             }
@@ -827,6 +883,9 @@ impl SqpController {
                 };
                 return (outcome, it + 1);
             };
+            if let Some(last) = self.trace.last_mut() {
+                last.alpha = alpha;
+            }
             std::mem::swap(&mut self.u, &mut self.trial);
             let decrease = (f - ft) / f.abs().max(1.0);
             f = ft;
