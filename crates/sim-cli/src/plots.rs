@@ -86,7 +86,9 @@ fn trajectories(scenario: &Scenario, r: &RunRecord) -> Result<String> {
             cy - span / 2.0,
             cy + span / 2.0,
         );
-        let root = SVGBackend::with_string(&mut out, (H + 100, H)).into_drawing_area();
+        // A square plotting area (the y-label column is about as wide as the caption and x-label
+        // rows are tall), so that circles look like circles.
+        let root = SVGBackend::with_string(&mut out, (H - 20, H)).into_drawing_area();
         root.fill(&WHITE).map_err(err)?;
         let mut chart = ChartBuilder::on(&root)
             .caption(
