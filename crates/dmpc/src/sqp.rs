@@ -47,6 +47,12 @@
 //!   the terms with `d_j ≤ R_j + ` [`SqpSettings::penalty_margin`]; a term outside it that a step
 //!   would activate is caught by the line search (the merit function is the full cost) and joins
 //!   the set at the next iteration.
+//! * **Penalty curvature**: with the multipliers `λ_j ∈ [0, K_j]` of the previous QP's penalty rows
+//!   (clarabel's duals), `H` also gets `−Σ_j λ_j κ_j (t̂_jᵀG_s)ᵀ(t̂_jᵀG_s)`, the Hessian of the
+//!   ℓ₁ Lagrangian in the distances (`∇²_p d_j = κ_j t̂_j t̂_jᵀ`: `1/d` for a neighbour, `1/(d + r)`
+//!   beside a circle, 0 beside a rectangle's edge), halved until `H` stays positive definite
+//!   (a Cholesky test) and dropped after three halvings. It changes the path, not the optimum
+//!   ([`SqpController::set_penalty_curvature`] turns it off).
 //! * **Line search**: backtracking Armijo on the true cost (26) as merit function,
 //!   `J(u + αδ) ≤ J(u) − σ α Δm`, `Δm = m(0) − m(δ) ≥ 0` the decrease the QP model predicts
 //!   (the model's value at `δ = 0` is `J(u)` exactly), halving `α` at most
@@ -70,6 +76,16 @@
 //! `m` is built the first time that size occurs and re-used afterwards through `update_P`,
 //! `update_q`, `update_A` and `update_b` (presolve and zero-dropping are off so updates are
 //! allowed). Sensitivities, Hessian and rows are buffers of the controller.
+//!
+//! ## QP solver settings
+//! clarabel with gap and feasibility tolerances 10⁻⁷ (its default 10⁻⁸ costs about one more
+//! interior-point iteration per QP), **no iterative refinement** and **no equilibration**, QDLDL.
+//! Profiling showed iterative refinement (extra triangular solves and KKT products on every
+//! solve) taking half of each interior-point iteration; with a regularised, quasi-definite KKT
+//! matrix of ~100 rows the unrefined solve is accurate enough, and the status is still read (a
+//! QP that does not reach `Solved`/`AlmostSolved` is handled as above). Equilibration is
+//! computed once per solver and re-applied to later data (clarabel's update rule), where it no
+//! longer fits; the objective is normalised instead (largest Hessian diagonal 1).
 //!
 //! References: R. Fletcher, *Practical Methods of Optimization*, 2nd ed., Wiley 1987, §14.4
 //! (Sℓ₁QP); J. Nocedal, S. Wright, *Numerical Optimization*, 2nd ed., Springer 2006, §10.3
@@ -313,6 +329,54 @@ struct Term {
     gain: f64,
     radius: f64,
     distance: f64,
+    /// Prediction step `s` of the term (its position is `p(k+s+1)`).
+    step: usize,
+    /// Index of the term among all `N_p·(neighbours + obstacles)` (for its multiplier).
+    key: usize,
+    /// Tangent `t̂` and curvature `κ` of the distance: `∇²_p d = κ t̂ t̂ᵀ`.
+    tangent: Vector2<f64>,
+    curvature: f64,
+}
+
+/// The curvature `κ` of an obstacle's clearance at `p` across its normal `n`, so that
+/// `∇²_p d = κ t̂ t̂ᵀ` with `t̂ ⟂ n`: for the distance `‖p − c(p)‖` to a convex set's closest
+/// point `c(p)`, `κ = (1 − ∂(t̂ᵀc)/∂(t̂ᵀp)) / d` (a circle of radius `r`: `1/(d + r)`; a
+/// rectangle: 0 beside an edge, `1/d` off a corner). Zero inside or on the surface, where the
+/// penalty is not smooth anyway.
+pub(crate) fn obstacle_curvature(o: &Obstacle, p: &Vector2<f64>, normal: &Vector2<f64>) -> f64 {
+    let c = o.clearance(p);
+    if c.is_nan() || c <= 1e-6 {
+        return 0.0;
+    }
+    let t = Vector2::new(-normal.y, normal.x);
+    let h = 1e-6 * c.max(1e-3);
+    let slide = t.dot(&(o.closest_point(&(p + t * h)) - o.closest_point(&(p - t * h)))) / (2.0 * h);
+    ((1.0 - slide) / c).max(0.0)
+}
+
+/// Whether the symmetric `a` is positive definite: a Cholesky factorization into `l`
+/// (lower triangle used; no allocation).
+fn positive_definite(a: &DMatrix<f64>, l: &mut DMatrix<f64>) -> bool {
+    let n = a.nrows();
+    for j in 0..n {
+        let mut d = a[(j, j)];
+        for k in 0..j {
+            d -= l[(j, k)] * l[(j, k)];
+        }
+        if d.is_nan() || d <= 0.0 {
+            return false;
+        }
+        let d = d.sqrt();
+        l[(j, j)] = d;
+        for i in j + 1..n {
+            let mut v = a[(i, j)];
+            for k in 0..j {
+                v -= l[(i, k)] * l[(j, k)];
+            }
+            l[(i, j)] = v / d;
+        }
+    }
+    true
 }
 
 /// One clarabel solver for a fixed working-set size, with its data buffers.
@@ -436,7 +500,13 @@ impl QpCache {
 
     /// Solves the QP currently in `data[m]`, writing the primal solution into `x`. Returns
     /// whether clarabel reports `Solved` or `AlmostSolved`.
-    fn solve(&mut self, m: usize, x: &mut Vec<f64>, iterations: &mut u32) -> bool {
+    fn solve(
+        &mut self,
+        m: usize,
+        x: &mut Vec<f64>,
+        z: &mut Vec<f64>,
+        iterations: &mut u32,
+    ) -> bool {
         *iterations = 0;
         let Some(data) = self.data.get(m).and_then(|d| d.as_ref()) else {
             return false;
@@ -483,6 +553,8 @@ impl QpCache {
             if ok {
                 x.clear();
                 x.extend_from_slice(&s.solver.solution.x);
+                z.clear();
+                z.extend_from_slice(&s.solver.solution.z);
                 return true;
             }
             if !ran {
@@ -566,6 +638,17 @@ pub struct SqpController {
     term_rows: Vec<f64>,
     qp: QpCache,
     qp_x: Vec<f64>,
+    qp_z: Vec<f64>,
+    /// The objective scale of the last QP (its duals are `scale · λ`).
+    qp_scale: f64,
+    /// Multipliers `λ ∈ [0, K]` of the penalty terms from the last QP, by `Term::key`.
+    lambda: Vec<f64>,
+    /// Use the penalty terms' curvature `−Σ λ_j ∇²d_j` in the Hessian (default true).
+    penalty_curvature: bool,
+    /// `Σ λ_j κ_j (t̂ᵀG)ᵀ(t̂ᵀG)` and a scratch matrix for the positive-definiteness test.
+    curvature: DMatrix<f64>,
+    scratch: DMatrix<f64>,
+    chol: DMatrix<f64>,
     trace: Vec<SqpIteration>,
 }
 
@@ -616,6 +699,13 @@ impl SqpController {
                 solvers: Vec::new(),
             },
             qp_x: Vec::with_capacity(nu),
+            qp_z: Vec::new(),
+            qp_scale: 1.0,
+            lambda: Vec::new(),
+            penalty_curvature: true,
+            curvature: DMatrix::zeros(nu, nu),
+            scratch: DMatrix::zeros(nu, nu),
+            chol: DMatrix::zeros(nu, nu),
             trace: Vec::with_capacity(sqp.max_iterations.min(1000)),
         })
     }
@@ -628,6 +718,13 @@ impl SqpController {
     /// The problem of the last solve (desired states, neighbours, obstacles).
     pub fn problem(&self) -> &Problem {
         &self.problem
+    }
+
+    /// Whether the Hessian includes the penalty terms' curvature `−Σ_j λ_j ∇²d_j` (the
+    /// Hessian of the ℓ₁ Lagrangian in the distances, with the multipliers of the previous QP;
+    /// see the module docs). On by default; off gives the pure Gauss–Newton Hessian.
+    pub fn set_penalty_curvature(&mut self, on: bool) {
+        self.penalty_curvature = on;
     }
 
     /// The iterations of the last solve, in order (for diagnostics, tests and benchmarks).
@@ -718,11 +815,22 @@ impl SqpController {
             }
             // Working set of penalty terms at p(k+s+1).
             let p = pose.xy();
-            let mut add = |gain: f64, radius: f64, distance: f64, normal: Vector2<f64>| {
+            let nn = self.problem.neighbour_count();
+            let per_step = nn + self.problem.obstacles().len();
+            let mut add = |key: usize,
+                           gain: f64,
+                           radius: f64,
+                           distance: f64,
+                           normal: Vector2<f64>,
+                           curvature: f64| {
                 self.terms.push(Term {
                     gain,
                     radius,
                     distance,
+                    step: s,
+                    key,
+                    tangent: Vector2::new(-normal.y, normal.x),
+                    curvature,
                 });
                 for t in 0..n {
                     for c in 0..4 {
@@ -745,13 +853,22 @@ impl SqpController {
                     } else {
                         Vector2::new(1.0, 0.0)
                     };
-                    add(k_coll, r_coll, dist, normal);
+                    let curvature = if dist > 1e-6 { 1.0 / dist } else { 0.0 };
+                    add(s * per_step + j, k_coll, r_coll, dist, normal, curvature);
                 }
             }
-            for o in self.problem.obstacles() {
+            for (index, o) in self.problem.obstacles().iter().enumerate() {
                 let (c, normal) = clearance_and_normal(o, &p);
                 if c <= r_obs + margin {
-                    add(k_obs, r_obs, c, normal);
+                    let curvature = obstacle_curvature(o, &p, &normal);
+                    add(
+                        s * per_step + nn + index,
+                        k_obs,
+                        r_obs,
+                        c,
+                        normal,
+                        curvature,
+                    );
                 }
             }
         }
@@ -762,6 +879,9 @@ impl SqpController {
             self.hessian[(i, i)] += 2.0 * r[i % 4];
             self.gradient[i] += 2.0 * r[i % 4] * self.u[i];
         }
+        if self.penalty_curvature {
+            self.add_penalty_curvature();
+        }
         let m = self.terms.len();
         debug_assert_eq!(self.term_rows.len(), m * nu);
         let (lower, upper) = (self.lower, self.upper);
@@ -770,6 +890,7 @@ impl SqpController {
         // Normalise the objective so that the largest curvature is about 1 (the QP's solution
         // does not change; it helps clarabel's tolerances).
         let scale = 1.0 / (0..nu).map(|i| self.hessian[(i, i)]).fold(1.0, f64::max);
+        self.qp_scale = scale;
         let mut k = 0;
         for j in 0..nu {
             for i in 0..=j {
@@ -794,6 +915,79 @@ impl SqpController {
             }
         }
         m
+    }
+
+    /// Reads the penalty terms' multipliers from the QP just solved: `λ_i = z_i / scale` for the
+    /// row `τ_i ≥ R_i − d_i − ∇d_iᵀδ`, clamped to `[0, K_i]`; terms outside the working set get 0.
+    fn update_multipliers(&mut self, m: usize) {
+        let nu = self.problem.dim();
+        let keys = nu / 4 * (self.problem.neighbour_count() + self.problem.obstacles().len());
+        self.lambda.clear();
+        self.lambda.resize(keys, 0.0);
+        if self.qp_z.len() != 2 * nu + 2 * m {
+            return;
+        }
+        for (i, term) in self.terms.iter().enumerate() {
+            let z = self.qp_z[2 * nu + m + i] / self.qp_scale;
+            if let Some(l) = self.lambda.get_mut(term.key) {
+                *l = if z.is_finite() {
+                    z.clamp(0.0, term.gain)
+                } else {
+                    0.0
+                };
+            }
+        }
+    }
+
+    /// Adds `−Σ_j λ_j κ_j (t̂_jᵀ G_s)ᵀ(t̂_jᵀ G_s)` (the distances' curvature, Gauss–Newton in the
+    /// dynamics) to the Hessian, halved while the Hessian would not be positive definite and
+    /// dropped after three halvings, so that every QP stays strictly convex.
+    fn add_penalty_curvature(&mut self) {
+        let n = self.problem.horizon();
+        let nu = 4 * n;
+        self.curvature.fill(0.0);
+        let mut any = false;
+        let mut row = [0.0; 4 * 32];
+        if nu > row.len() {
+            return;
+        }
+        for term in &self.terms {
+            let lambda = self.lambda.get(term.key).copied().unwrap_or(0.0);
+            let w = lambda * term.curvature;
+            if !(w > 0.0 && w.is_finite()) {
+                continue;
+            }
+            any = true;
+            let s = term.step;
+            let len = 4 * (s + 1);
+            for t in 0..=s {
+                let g = &self.sens[s * n + t];
+                for c in 0..4 {
+                    row[4 * t + c] = term.tangent.x * g[(0, c)] + term.tangent.y * g[(1, c)];
+                }
+            }
+            for j in 0..len {
+                for i in 0..len {
+                    self.curvature[(i, j)] += w * row[i] * row[j];
+                }
+            }
+        }
+        if !any {
+            return;
+        }
+        let mut factor = 1.0;
+        for _ in 0..4 {
+            // scratch ← H − factor·C, tested in place of the Hessian.
+            self.scratch.copy_from(&self.hessian);
+            for (h, c) in self.scratch.iter_mut().zip(self.curvature.iter()) {
+                *h -= factor * c;
+            }
+            if positive_definite(&self.scratch, &mut self.chol) {
+                std::mem::swap(&mut self.hessian, &mut self.scratch);
+                return;
+            }
+            factor *= 0.5;
+        }
     }
 
     /// The decrease `m(0) − m(δ)` the QP model predicts for the step in `self.qp_x`.
@@ -833,7 +1027,12 @@ impl SqpController {
         for it in 0..self.settings.max_iterations {
             let m = self.linearize();
             let mut qp_iterations = 0;
-            let solved = self.qp.solve(m, &mut self.qp_x, &mut qp_iterations);
+            let solved = self
+                .qp
+                .solve(m, &mut self.qp_x, &mut self.qp_z, &mut qp_iterations);
+            if solved {
+                self.update_multipliers(m);
+            }
             self.trace.push(SqpIteration {
                 cost: f,
                 working_set: m,
@@ -953,5 +1152,82 @@ impl Controller for SqpController {
             evaluations: iterations,
             cost: self.problem.cost(&self.u),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::positive_definite;
+    use super::{DMatrix, Obstacle, Vector2, clearance_and_normal, obstacle_curvature};
+
+    /// Second difference of the clearance along the tangent at `p`.
+    fn fd_curvature(o: &Obstacle, p: Vector2<f64>) -> f64 {
+        let (_, n) = clearance_and_normal(o, &p);
+        let t = Vector2::new(-n.y, n.x);
+        let h = 1e-4;
+        (o.clearance(&(p + t * h)) - 2.0 * o.clearance(&p) + o.clearance(&(p - t * h))) / (h * h)
+    }
+
+    #[test]
+    fn obstacle_curvature_is_the_clearance_hessian_across_the_normal() {
+        let circle = Obstacle::Circle {
+            center: [1.0, 2.0],
+            radius: 0.5,
+        };
+        let p = Vector2::new(1.9, 2.4);
+        let (d, n) = clearance_and_normal(&circle, &p);
+        let k = obstacle_curvature(&circle, &p, &n);
+        // A circle of radius r: 1/(d + r).
+        approx::assert_relative_eq!(k, 1.0 / (d + 0.5), max_relative = 1e-6);
+        approx::assert_relative_eq!(k, fd_curvature(&circle, p), max_relative = 1e-4);
+
+        let rect = Obstacle::Rectangle {
+            center: [0.0, 0.0],
+            length: 2.0,
+            width: 1.0,
+            angle: 0.3,
+        };
+        // Beside an edge (straight boundary): zero; off a corner: 1/d.
+        let (r, u) = (0.3_f64.cos(), 0.3_f64.sin());
+        let local = |x: f64, y: f64| Vector2::new(r * x - u * y, u * x + r * y);
+        let beside = local(0.2, 0.9);
+        let (_, n) = clearance_and_normal(&rect, &beside);
+        assert!(obstacle_curvature(&rect, &beside, &n).abs() <= 1e-6);
+        let corner = local(1.3, 0.8);
+        let (d, n) = clearance_and_normal(&rect, &corner);
+        approx::assert_relative_eq!(
+            obstacle_curvature(&rect, &corner, &n),
+            1.0 / d,
+            max_relative = 1e-6
+        );
+        approx::assert_relative_eq!(
+            obstacle_curvature(&rect, &corner, &n),
+            fd_curvature(&rect, corner),
+            max_relative = 1e-4
+        );
+        // Inside: no curvature (the penalty is not smooth there).
+        let inside = Vector2::new(1.1, 2.0);
+        let (_, n) = clearance_and_normal(&circle, &inside);
+        assert!(obstacle_curvature(&circle, &inside, &n).abs() <= 0.0);
+    }
+
+    #[test]
+    fn positive_definite_test_matches_eigenvalues() {
+        let mut l = DMatrix::zeros(2, 2);
+        // Eigenvalues 3 and 1.
+        assert!(positive_definite(
+            &DMatrix::from_row_slice(2, 2, &[2.0, 1.0, 1.0, 2.0]),
+            &mut l
+        ));
+        approx::assert_relative_eq!(l[(0, 0)], 2.0_f64.sqrt(), max_relative = 1e-12);
+        // Eigenvalues 3 and −1.
+        assert!(!positive_definite(
+            &DMatrix::from_row_slice(2, 2, &[1.0, 2.0, 2.0, 1.0]),
+            &mut l
+        ));
+        assert!(!positive_definite(
+            &DMatrix::from_row_slice(2, 2, &[f64::NAN, 0.0, 0.0, 1.0]),
+            &mut l
+        ));
     }
 }

@@ -130,3 +130,42 @@ fn sqp_beats_paper_pso_and_is_first_order_optimal() {
     );
     assert!(costs[3] <= pso_mean, "median {costs:?} vs PSO {pso_mean:e}");
 }
+
+#[test]
+fn penalty_curvature_changes_the_path_not_the_optimum() {
+    // The leader's reference runs 0.1 m past an obstacle's surface, inside R_obs = 0.3 m: the
+    // optimum presses against the penalty (33). With and without the distances' curvature in
+    // the Hessian, SQP from the same start reaches the same cost.
+    let (model, dmpc, state, reference) = setup();
+    let obstacles = [dmpc::Obstacle::Circle {
+        center: [2.35, 2.05],
+        radius: 0.1,
+    }];
+    let obs = Observation {
+        id: 1,
+        step: 0,
+        time: 0.0,
+        state: &state,
+        offset: [0.0, 0.0],
+        reference: Some(&reference),
+        inbox: &[],
+        obstacles: &obstacles,
+    };
+    let mut problem = Problem::new(model.clone(), &dmpc).expect("valid");
+    problem.update(&obs);
+    let dim = problem.dim();
+    let mut costs = Vec::new();
+    for on in [true, false] {
+        let mut sqp =
+            SqpController::new(1, model.clone(), &dmpc, &SqpSettings::default(), 0).expect("ok");
+        sqp.set_penalty_curvature(on);
+        let (u, status, _) = sqp.minimize(&problem, &vec![0.0; dim]);
+        assert_ne!(status, SolveStatus::Fallback);
+        assert!(
+            sqp.trace().iter().any(|t| t.working_set > 0),
+            "penalty active"
+        );
+        costs.push(problem.cost(&u));
+    }
+    approx::assert_relative_eq!(costs[0], costs[1], max_relative = 1e-4);
+}
