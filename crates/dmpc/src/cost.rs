@@ -18,6 +18,16 @@
 //! The desired states (31) are computed once per solve by [`Problem::update`], from the
 //! neighbours' assumed trajectories in the messages and, for the leader, the reference; an
 //! evaluation ([`Problem::cost`]) then only rolls the model out and sums. It does not allocate.
+//!
+//! In (31) the leader weights the reference by its gain `d_i` ([`DmpcSettings::leader_gain`]):
+//!
+//! ```text
+//! x^d_i(k+s+1) = ( Σ_{j∈𝒩_i} (x̂_j(k+s+1) + h_i − h_j) + d_i (x_r + h_i) ) / (N_i + d_i)
+//! ```
+//!
+//! with `d_i = 0` for followers. The paper's `d_i = 1` leaves the formation's common motion
+//! almost unanchored (followers chase one another's predictions, the leader gives the reference
+//! `1/(N_i + 1)`); the default is 10 — see `docs/paper-map.md`, "Leader gain".
 
 use crate::controller::Observation;
 use crate::error::DmpcError;
@@ -74,6 +84,7 @@ pub struct Problem {
     r_obs: f64,
     terminal_weight: f64,
     reference_preview: bool,
+    leader_gain: f64,
     x0: State,
     /// `x^d(k+s+1)`, `s = 0..N_p`.
     desired: Vec<Pose>,
@@ -95,6 +106,12 @@ impl Problem {
                 expected: "a positive number of steps",
             });
         }
+        if !(settings.leader_gain.is_finite() && settings.leader_gain > 0.0) {
+            return Err(DmpcError::InvalidSetting {
+                field: "dmpc.leader_gain",
+                expected: "a finite positive gain d_i",
+            });
+        }
         let n = settings.horizon;
         Ok(Self {
             model,
@@ -108,6 +125,7 @@ impl Problem {
             r_obs: settings.r_obs,
             terminal_weight: settings.terminal_weight,
             reference_preview: settings.reference_preview,
+            leader_gain: settings.leader_gain,
             x0: State::default(),
             desired: vec![Pose::zeros(); n],
             neighbour_positions: Vec::with_capacity(8 * n),
@@ -175,7 +193,8 @@ impl Problem {
     }
 
     /// Sets the problem for step `obs.step`: the initial state, the desired states (31) over the
-    /// horizon and the neighbours' assumed positions, from the observation alone.
+    /// horizon and the neighbours' assumed positions, from the observation alone. A robot given
+    /// the reference (the leader) weights it by `d_i` = [`DmpcSettings::leader_gain`].
     ///
     /// A message that starts at an older step than `obs.step` (a delayed one) is read shifted by
     /// the difference, its last state held beyond its end. A robot that hears nobody and is not
@@ -211,8 +230,9 @@ impl Problem {
                     obs.time
                 };
                 let r = reference.pose(t);
-                sum += Vector3::new(r.x + h_i.x, r.y + h_i.y, wrap_angle(r.z - theta_i));
-                count += 1.0;
+                let d = self.leader_gain;
+                sum += d * Vector3::new(r.x + h_i.x, r.y + h_i.y, wrap_angle(r.z - theta_i));
+                count += d;
             }
             self.desired[s] = if count > 0.0 {
                 let m = sum / count;
@@ -328,17 +348,80 @@ mod tests {
         assert_relative_eq!(wrap_angle(2.0 * PI + 0.1), 0.1, epsilon = 1e-12);
     }
 
+    fn problem_with_leader_gain(d: f64) -> Problem {
+        let model = RobotModel::new(RobotParams::default()).expect("paper parameters are valid");
+        let settings = DmpcSettings {
+            leader_gain: d,
+            ..DmpcSettings::default()
+        };
+        Problem::new(model, &settings).expect("valid settings")
+    }
+
+    #[test]
+    fn leader_gain_must_be_finite_and_positive() {
+        let model = RobotModel::new(RobotParams::default()).expect("paper parameters are valid");
+        for d in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+            let settings = DmpcSettings {
+                leader_gain: d,
+                ..DmpcSettings::default()
+            };
+            assert!(Problem::new(model.clone(), &settings).is_err(), "d = {d}");
+        }
+    }
+
+    #[test]
+    fn leader_gain_weights_the_reference_in_eq_31() {
+        // A leader at rest with one neighbour 1 m east of its slot and the reference at its slot:
+        // x^d = (x̂_j + h_i − h_j + d (x_r + h_i)) / (1 + d), i.e. 1/(1 + d) of the way east.
+        let msg = AgentMessage {
+            sender: 2,
+            step: 0,
+            offset: [0.0, 0.0],
+            controls: vec![[0.0; 4]; 7],
+            states: vec![[1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]; 8],
+        };
+        let reference = Reference::Line {
+            start: [0.0, 0.0],
+            velocity: [0.0, 0.0],
+            heading: 0.0,
+        };
+        let state = State::default();
+        let obs = Observation {
+            id: 1,
+            step: 0,
+            time: 0.0,
+            state: &state,
+            offset: [0.0, 0.0],
+            reference: Some(&reference),
+            inbox: std::slice::from_ref(&msg),
+            obstacles: &[],
+        };
+        for d in [1.0, 10.0] {
+            let mut p = problem_with_leader_gain(d);
+            p.update(&obs);
+            for s in 0..7 {
+                assert_relative_eq!(
+                    p.desired()[s],
+                    Pose::new(1.0 / (1.0 + d), 0.0, 0.0),
+                    epsilon = 1e-12
+                );
+            }
+        }
+    }
+
     #[test]
     fn desired_state_is_eq_31_average() {
-        // A leader with one neighbour: x^d = ½ (x̂_j + h_i − h_j + x_r + h_i).
-        let mut p = problem();
+        // A leader with the paper's d_i = 1 and one neighbour: x^d = ½ (x̂_j + h_i − h_j + x_r + h_i).
+        let mut p = problem_with_leader_gain(1.0);
         let state = State::default();
         let msg = AgentMessage {
             sender: 2,
             step: 0,
             offset: [1.0, 0.0],
             controls: vec![[0.0; 4]; 7],
-            states: (0..8).map(|s| [s as f64, 2.0, 0.2, 0.0, 0.0, 0.0, 0.0]).collect(),
+            states: (0..8)
+                .map(|s| [s as f64, 2.0, 0.2, 0.0, 0.0, 0.0, 0.0])
+                .collect(),
         };
         let reference = Reference::Line {
             start: [0.0, 0.0],

@@ -95,6 +95,16 @@ pub struct DmpcSettings {
     /// (31). The paper prints `x_r(k)` for every `s`, which makes the leader aim at where the
     /// reference *was*; default true (the leader knows the whole reference, Assumption 1).
     pub reference_preview: bool,
+    /// The leader's gain `d_i` on the reference in the desired state (19)/(31):
+    /// `x^d = (Σ_j (x̂_j + h_i − h_j) + d_i (x_r + h_i)) / (N_i + d_i)` (followers have `d_i = 0`).
+    /// Paper: `d_i = 1`. With `d_i = 1` the leader gives the reference only `1/(N_i + 1)` of its
+    /// target while every follower aims at its neighbours' predictions, so the formation's
+    /// *common* motion is barely anchored: in Example 1 (`N_i = 3`) the four robots' headings swing
+    /// together by ±1.5 rad around `θ_r` (RMS θ 1.2 rad, position 0.5 m, 6 seeds) with any
+    /// optimizer. Our default 10 (the reference carries `10/(N_i + 10)` of the leader's target):
+    /// RMS θ 0.12 rad, position 0.14 m. Measurements in `docs/paper-map.md` (§3.1, "Leader gain").
+    /// Finite and positive.
+    pub leader_gain: f64,
 }
 
 impl Default for DmpcSettings {
@@ -112,6 +122,7 @@ impl Default for DmpcSettings {
             warm_start: true,
             integrator: Integrator::default(),
             reference_preview: true,
+            leader_gain: 10.0,
         }
     }
 }

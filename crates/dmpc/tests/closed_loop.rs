@@ -175,3 +175,59 @@ fn a_formation_change_moves_the_followers_to_their_new_slots() {
     }
     assert!(rec.summary.min_robot_distance.expect("three robots") >= s.dmpc.r_coll);
 }
+
+/// Four robots in a 1 m square moving along Example 1's line (1.41 m/s, θ_r = π/4), started in
+/// formation with the reference velocity, exact plant, no obstacles: nothing but the consensus
+/// loop (31) can move them off their slots.
+fn square_on_the_line(leader_gain: f64) -> Scenario {
+    let offsets = vec![[0.5, 0.5], [-0.5, 0.5], [0.5, -0.5], [-0.5, -0.5]];
+    let heading = std::f64::consts::FRAC_PI_4;
+    let robots = offsets
+        .iter()
+        .enumerate()
+        .map(|(i, h)| dmpc::RobotSpec {
+            velocity: [1.0, 1.0],
+            ..robot(i as u32 + 1, [2.0 + h[0], 2.0 + h[1]], heading, i == 0)
+        })
+        .collect();
+    let mut s = Scenario {
+        name: "square".into(),
+        duration: 3.0,
+        robots,
+        formation: Formation {
+            offsets,
+            changes: vec![],
+        },
+        reference: Some(Reference::Line {
+            start: [2.0, 2.0],
+            velocity: [1.0, 1.0],
+            heading,
+        }),
+        plant: exact_plant(),
+        ..Scenario::default()
+    };
+    s.compensator.enabled = false;
+    s.dmpc.leader_gain = leader_gain;
+    s
+}
+
+#[test]
+fn a_square_of_four_keeps_its_common_heading() {
+    // With the default leader gain the formation stays on the reference: RMS heading error below
+    // 0.2 rad and RMS position error after 1 s below 0.1 m (a tenth of the side). With the
+    // paper's d_i = 1 the common mode is barely anchored and the four headings drift together:
+    // at least twice the heading error.
+    let rec = go(&square_on_the_line(
+        dmpc::DmpcSettings::default().leader_gain,
+    ));
+    let theta = rec.summary.rms.theta;
+    let pos = position_rms_after(&rec, 1.0);
+    let literal = go(&square_on_the_line(1.0)).summary.rms.theta;
+    println!("default: θ {theta:.3} rad, position {pos:.3} m; d_i = 1: θ {literal:.3} rad");
+    assert!(theta < 0.2, "RMS heading {theta} rad");
+    assert!(pos < 0.1, "RMS position after 1 s {pos} m");
+    assert!(
+        literal > 2.0 * theta,
+        "d_i = 1: {literal} rad vs default {theta} rad"
+    );
+}

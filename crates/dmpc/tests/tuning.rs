@@ -116,3 +116,445 @@ fn dmpc_choices() {
         }
     }
 }
+
+// ---------------------------------------------------------------------------------------------
+// Example 1's formation wobble: diagnosis (docs/paper-map.md, "Formation common mode").
+
+use dmpc::{Controller, Observation, Plan, PsoDmpc, Scenario, SolveStats};
+use mwmr_model::RobotModel;
+use std::sync::{Arc, Mutex};
+
+fn example(name: &str) -> Scenario {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../scenarios")
+        .join(format!("{name}.toml"));
+    Scenario::load(&path).expect("the example scenarios load")
+}
+
+/// PSO-DMPC that is handed the reference and no messages: every robot tracks `x_r + h_i` itself
+/// (perfect information, no consensus, no collision terms).
+#[derive(Debug)]
+struct Oracle {
+    inner: PsoDmpc,
+    reference: Reference,
+}
+
+impl Controller for Oracle {
+    fn name(&self) -> &'static str {
+        "oracle"
+    }
+    fn solve(&mut self, obs: &Observation<'_>, plan: &mut Plan) -> SolveStats {
+        let o = Observation {
+            reference: Some(&self.reference),
+            inbox: &[],
+            ..*obs
+        };
+        self.inner.solve(&o, plan)
+    }
+}
+
+/// PSO-DMPC that logs every message it receives: `(step read, message)`.
+#[derive(Debug)]
+struct Logger {
+    inner: PsoDmpc,
+    log: Arc<Mutex<Vec<(u64, dmpc::AgentMessage)>>>,
+}
+
+impl Controller for Logger {
+    fn name(&self) -> &'static str {
+        "logger"
+    }
+    fn solve(&mut self, obs: &Observation<'_>, plan: &mut Plan) -> SolveStats {
+        let mut log = self.log.lock().expect("not poisoned");
+        for m in obs.inbox {
+            log.push((obs.step, m.clone()));
+        }
+        drop(log);
+        self.inner.solve(obs, plan)
+    }
+}
+
+fn model() -> RobotModel {
+    RobotModel::new(mwmr_model::RobotParams::default()).expect("paper parameters are valid")
+}
+
+fn pso(s: &Scenario, id: u32, model: RobotModel, seed: u64) -> PsoDmpc {
+    PsoDmpc::new(id, model, &s.dmpc, &s.pso, seed).expect("valid settings")
+}
+
+fn print_summary(label: &str, rec: &dmpc::RunRecord) {
+    let r = rec.summary.rms;
+    let max_w = rec
+        .states
+        .iter()
+        .flatten()
+        .map(|x| model().body_velocity(&x.wheel_speeds).z.abs())
+        .fold(0.0, f64::max);
+    println!(
+        "{label:<40} rms x {:.3} y {:.3} θ {:.3}  pos-after-1s {:.3}  e_h mean {:.4}  max|ω| {:.1}",
+        r.x,
+        r.y,
+        r.theta,
+        position_rms_after(rec, 1.0),
+        rec.summary.consensus_error.mean,
+        max_w
+    );
+}
+
+#[test]
+#[ignore = "measurement, prints figures"]
+fn wobble_perfect_information() {
+    let s = example("example1");
+    let rec = run(&s, ControllerKind::Pso, 1, &mut |_, _| true).unwrap();
+    print_summary("example1 literal", &rec);
+    let reference = s.reference.clone().expect("has a reference");
+    let make = |_: usize, spec: &dmpc::RobotSpec, model: RobotModel| {
+        Ok(Box::new(Oracle {
+            inner: pso(&s, spec.id, model, 1),
+            reference: reference.clone(),
+        }) as Box<dyn Controller>)
+    };
+    let rec = dmpc::run_with(&s, "oracle", 1, &make, &mut |_, _| true).unwrap();
+    print_summary("example1 every robot sees x_r + h_i", &rec);
+    let mut open = s.clone();
+    open.obstacles.clear();
+    let make = |_: usize, spec: &dmpc::RobotSpec, model: RobotModel| {
+        Ok(Box::new(Oracle {
+            inner: pso(&open, spec.id, model, 1),
+            reference: reference.clone(),
+        }) as Box<dyn Controller>)
+    };
+    let rec = dmpc::run_with(&open, "oracle", 1, &make, &mut |_, _| true).unwrap();
+    print_summary("  same, no obstacles", &rec);
+    let mut alone = s.clone();
+    alone.robots.truncate(1);
+    alone.formation.offsets = vec![[0.0, 0.0]];
+    let rec = run(&alone, ControllerKind::Pso, 1, &mut |_, _| true).unwrap();
+    print_summary("example1 leader alone, offset 0", &rec);
+}
+
+#[test]
+#[ignore = "measurement, prints figures"]
+fn wobble_message_accuracy() {
+    let s = example("example1");
+    let log = Arc::new(Mutex::new(Vec::new()));
+    let make = |_: usize, spec: &dmpc::RobotSpec, model: RobotModel| {
+        Ok(Box::new(Logger {
+            inner: pso(&s, spec.id, model, 1),
+            log: log.clone(),
+        }) as Box<dyn Controller>)
+    };
+    let rec = dmpc::run_with(&s, "logger", 1, &make, &mut |_, _| true).unwrap();
+    print_summary("example1 (logged)", &rec);
+    let log = log.lock().unwrap();
+    // RMS of x̂_j(k+s|k) − x_j(k+s) (true) by s, and the same against x_j(k+s±1) (misindexing).
+    for shift in [-1i64, 0, 1] {
+        let mut sum = [[0.0; 3]; 8];
+        let mut n = [0usize; 8];
+        for (read, m) in log.iter() {
+            assert_eq!(m.step, *read, "a message is read at the step it starts");
+            let j = rec.robot_ids.iter().position(|&id| id == m.sender).unwrap();
+            for (s_, x) in m.states.iter().enumerate() {
+                let k = m.step as i64 + s_ as i64 + shift;
+                if k < 0 || k as usize >= rec.states.len() {
+                    continue;
+                }
+                let t = rec.states[k as usize][j].pose;
+                sum[s_][0] += (x[0] - t.x).powi(2);
+                sum[s_][1] += (x[1] - t.y).powi(2);
+                sum[s_][2] += dmpc::cost::wrap_angle(x[2] - t.z).powi(2);
+                n[s_] += 1;
+            }
+        }
+        for s_ in 0..8 {
+            let k = n[s_].max(1) as f64;
+            println!(
+                "shift {shift:+} s {s_}: rms x {:.4} y {:.4} θ {:.4}",
+                (sum[s_][0] / k).sqrt(),
+                (sum[s_][1] / k).sqrt(),
+                (sum[s_][2] / k).sqrt()
+            );
+        }
+    }
+}
+
+fn mean_example(
+    name: &str,
+    kind: ControllerKind,
+    f: &dyn Fn(&mut Scenario),
+    seeds: &[u64],
+) -> [f64; 5] {
+    let mut acc = [0.0; 5];
+    for &seed in seeds {
+        let mut s = example(name);
+        f(&mut s);
+        let rec = run(&s, kind, seed, &mut |_, _| true).unwrap();
+        let r = rec.summary.rms;
+        let w = rec
+            .states
+            .iter()
+            .flatten()
+            .map(|x| model().body_velocity(&x.wheel_speeds).z.abs())
+            .fold(0.0, f64::max);
+        for (a, v) in acc
+            .iter_mut()
+            .zip([r.x, r.y, r.theta, rec.summary.consensus_error.mean, w])
+        {
+            *a += v / seeds.len() as f64;
+        }
+    }
+    acc
+}
+
+fn print_row(label: &str, a: [f64; 5]) {
+    println!(
+        "{label:<44} x {:.3} y {:.3} θ {:.3} e_h {:.4} max|ω| {:.1}",
+        a[0], a[1], a[2], a[3], a[4]
+    );
+}
+
+#[test]
+#[ignore = "measurement, prints figures"]
+fn wobble_variants() {
+    let seeds: Vec<u64> = std::env::var("SEEDS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .map_or(vec![1, 2, 3], |n: u64| (1..=n).collect());
+    let names: Vec<String> = std::env::var("EXAMPLES").map_or(vec!["example1".into()], |v| {
+        v.split(',').map(String::from).collect()
+    });
+    type Variant = (&'static str, Box<dyn Fn(&mut Scenario)>);
+    let variants: Vec<Variant> = vec![
+        ("literal", Box::new(|_: &mut Scenario| {})),
+        (
+            "no obstacles",
+            Box::new(|s: &mut Scenario| s.obstacles.clear()),
+        ),
+        (
+            "exact plant",
+            Box::new(|s: &mut Scenario| s.plant = exact_plant()),
+        ),
+        (
+            "leader gain 3",
+            Box::new(|s: &mut Scenario| s.dmpc.leader_gain = 3.0),
+        ),
+        (
+            "leader gain 10",
+            Box::new(|s: &mut Scenario| s.dmpc.leader_gain = 10.0),
+        ),
+        (
+            "leader gain 30",
+            Box::new(|s: &mut Scenario| s.dmpc.leader_gain = 30.0),
+        ),
+        (
+            "leader gain 100",
+            Box::new(|s: &mut Scenario| s.dmpc.leader_gain = 100.0),
+        ),
+        (
+            "leader gain 1e3",
+            Box::new(|s: &mut Scenario| s.dmpc.leader_gain = 1e3),
+        ),
+        (
+            "leader gain 1e6",
+            Box::new(|s: &mut Scenario| s.dmpc.leader_gain = 1e6),
+        ),
+        (
+            "θ weight 0 (no heading consensus)",
+            Box::new(|s: &mut Scenario| s.dmpc.q[2] = 0.0),
+        ),
+    ];
+    let only = std::env::var("ONLY").ok();
+    for name in &names {
+        for (label, f) in &variants {
+            if only.as_deref().is_some_and(|o| !label.contains(o)) {
+                continue;
+            }
+            print_row(
+                &format!("{name} {label}"),
+                mean_example(name, ControllerKind::Pso, f.as_ref(), &seeds),
+            );
+        }
+    }
+}
+
+/// Example 1 started exactly in formation on the reference with its velocity, exact plant, no
+/// obstacles, compensator off: any wobble is made by the consensus loop itself.
+fn clean_start() -> Scenario {
+    let mut s = example("example1");
+    s.obstacles.clear();
+    s.plant = exact_plant();
+    s.compensator.enabled = false;
+    let r = s.reference.clone().unwrap();
+    let p = r.pose(0.0);
+    for (spec, h) in s.robots.iter_mut().zip(s.formation.offsets.clone()) {
+        spec.position = [p.x + h[0], p.y + h[1]];
+        spec.heading = p.z;
+        spec.velocity = [1.0, 1.0];
+        spec.angular_velocity = 0.0;
+    }
+    s
+}
+
+/// RMS of the heading error's common mode (mean over robots) and of its differential part, and
+/// the same for the position error (norm), over samples with t >= from.
+fn modes(rec: &dmpc::RunRecord, from: f64) -> [f64; 4] {
+    let mut acc = [0.0; 4];
+    let mut n = 0.0;
+    for (k, t) in rec.time.iter().enumerate() {
+        if *t + 1e-9 < from {
+            continue;
+        }
+        let m = rec.states[k].len() as f64;
+        let errs: Vec<[f64; 3]> = rec.states[k]
+            .iter()
+            .zip(&rec.desired[k])
+            .map(|(x, d)| {
+                [
+                    x.pose.x - d.x,
+                    x.pose.y - d.y,
+                    dmpc::cost::wrap_angle(x.pose.z - d.z),
+                ]
+            })
+            .collect();
+        let mean: Vec<f64> = (0..3)
+            .map(|c| errs.iter().map(|e| e[c]).sum::<f64>() / m)
+            .collect();
+        acc[0] += mean[2].powi(2);
+        acc[2] += mean[0].powi(2) + mean[1].powi(2);
+        for e in &errs {
+            acc[1] += (e[2] - mean[2]).powi(2) / m;
+            acc[3] += ((e[0] - mean[0]).powi(2) + (e[1] - mean[1]).powi(2)) / m;
+        }
+        n += 1.0;
+    }
+    acc.map(|a| (a / n).sqrt())
+}
+
+#[test]
+#[ignore = "measurement, prints figures"]
+fn wobble_modes() {
+    let cases: Vec<(&str, Scenario)> = vec![
+        ("example1", example("example1")),
+        ("clean start", clean_start()),
+        ("clean start, leader gain 10", {
+            let mut s = clean_start();
+            s.dmpc.leader_gain = 10.0;
+            s
+        }),
+        ("clean start, 2 robots", {
+            let mut s = clean_start();
+            s.robots.truncate(2);
+            s.formation.offsets.truncate(2);
+            s
+        }),
+        ("clean start, 2 robots, leader gain 10", {
+            let mut s = clean_start();
+            s.robots.truncate(2);
+            s.formation.offsets.truncate(2);
+            s.dmpc.leader_gain = 10.0;
+            s
+        }),
+    ];
+    for (label, s) in &cases {
+        for kind in [ControllerKind::Pso, ControllerKind::Sqp] {
+            let rec = run(s, kind, 1, &mut |_, _| true).unwrap();
+            let [tc, td, pc, pd] = modes(&rec, 1.0);
+            print_summary(&format!("{label} {kind}"), &rec);
+            println!(
+                "    after 1 s: θ common {tc:.3} differential {td:.3}; position common {pc:.3} differential {pd:.3}"
+            );
+        }
+    }
+    // Growth from the clean start: heading common mode per 0.5 s window.
+    let rec = run(&clean_start(), ControllerKind::Sqp, 1, &mut |_, _| true).unwrap();
+    for w in 0..24 {
+        let (a, b) = (w * 20, (w + 1) * 20);
+        let mut mx: f64 = 0.0;
+        for k in a..b {
+            let m = rec.states[k].len() as f64;
+            let c = rec.states[k]
+                .iter()
+                .zip(&rec.desired[k])
+                .map(|(x, d)| dmpc::cost::wrap_angle(x.pose.z - d.z))
+                .sum::<f64>()
+                / m;
+            mx = mx.max(c.abs());
+        }
+        println!(
+            "  sqp clean t {:.1}-{:.1}: max |θ common| {mx:.4}",
+            a as f64 * 0.025,
+            b as f64 * 0.025
+        );
+    }
+}
+
+/// Deterministic optimizer (SQP from the shifted previous solution): from the clean start, a
+/// small heading kick on one robot; does the loop return to formation (stable) or not?
+#[test]
+#[ignore = "measurement, prints figures"]
+fn wobble_deterministic_kick() {
+    for (label, d, n) in [
+        ("4 robots d=1", 1.0, 4),
+        ("4 robots d=3", 3.0, 4),
+        ("4 robots d=10", 10.0, 4),
+        ("2 robots d=1", 1.0, 2),
+        ("3 robots d=1", 1.0, 3),
+    ] {
+        for kick in [0.0, 0.05] {
+            let mut s = clean_start();
+            s.robots.truncate(n);
+            s.formation.offsets.truncate(n);
+            s.sqp.warm_start = true;
+            s.dmpc.leader_gain = d;
+            s.robots[n - 1].heading += kick;
+            let rec = run(&s, ControllerKind::Sqp, 1, &mut |_, _| true).unwrap();
+            let mut line = format!("{label} kick {kick}: max|θ common| per s:");
+            for w in 0..12 {
+                let mut mx: f64 = 0.0;
+                let mut mp: f64 = 0.0;
+                for k in w * 40..(w + 1) * 40 {
+                    let m = rec.states[k].len() as f64;
+                    let mut c = 0.0;
+                    for (x, dd) in rec.states[k].iter().zip(&rec.desired[k]) {
+                        c += dmpc::cost::wrap_angle(x.pose.z - dd.z) / m;
+                        mp = mp.max(((x.pose.x - dd.x).powi(2) + (x.pose.y - dd.y).powi(2)).sqrt());
+                    }
+                    mx = mx.max(c.abs());
+                }
+                line += &format!(" {mx:.3}/{mp:.3}");
+            }
+            println!("{line}");
+            print_summary(&format!("  {label} kick {kick}"), &rec);
+        }
+    }
+}
+
+#[test]
+#[ignore = "measurement, prints figures"]
+fn wobble_leader_gain() {
+    let seeds: Vec<u64> = std::env::var("SEEDS")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .map_or(vec![1, 2, 3, 4, 5, 6], |n: u64| (1..=n).collect());
+    let names: Vec<String> = std::env::var("EXAMPLES")
+        .map_or(vec!["example1".into(), "example2".into()], |v| {
+            v.split(',').map(String::from).collect()
+        });
+    let kinds: Vec<ControllerKind> =
+        std::env::var("KINDS").map_or(vec![ControllerKind::Pso], |v| {
+            v.split(',')
+                .map(|k| k.parse().expect("pso, sqp or pid"))
+                .collect()
+        });
+    let gains: Vec<f64> = std::env::var("GAINS").map_or(vec![1.0, 3.0, 10.0, 30.0], |v| {
+        v.split(',').map(|g| g.parse().expect("a number")).collect()
+    });
+    for name in &names {
+        for &kind in &kinds {
+            for &d in &gains {
+                let a = mean_example(name, kind, &|s| s.dmpc.leader_gain = d, &seeds);
+                print_row(&format!("{name} {kind} d = {d}"), a);
+            }
+        }
+    }
+}
