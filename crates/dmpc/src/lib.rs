@@ -11,8 +11,8 @@
 #![warn(missing_docs)]
 
 pub mod agent;
-pub mod compensator;
 pub mod compare;
+pub mod compensator;
 pub mod controller;
 pub mod cost;
 pub mod error;
