@@ -118,7 +118,9 @@ fn dmpc_choices() {
 }
 
 // ---------------------------------------------------------------------------------------------
-// Example 1's formation wobble: diagnosis (docs/paper-map.md, "Formation common mode").
+// Example 1's formation wobble with the paper's leader gain d_i = 1: diagnosis and the leader
+// gain (docs/paper-map.md, "Leader gain d_i in (31)"). Run with
+// `cargo test --release -p mwmr-dmpc --test tuning wobble_ -- --ignored --nocapture`.
 
 use dmpc::{Controller, Observation, Plan, PsoDmpc, Scenario, SolveStats};
 use mwmr_model::RobotModel;
@@ -204,9 +206,12 @@ fn print_summary(label: &str, rec: &dmpc::RunRecord) {
 #[test]
 #[ignore = "measurement, prints figures"]
 fn wobble_perfect_information() {
-    let s = example("example1");
+    let mut s = example("example1");
     let rec = run(&s, ControllerKind::Pso, 1, &mut |_, _| true).unwrap();
-    print_summary("example1 literal", &rec);
+    print_summary("example1 default", &rec);
+    s.dmpc.leader_gain = 1.0;
+    let rec = run(&s, ControllerKind::Pso, 1, &mut |_, _| true).unwrap();
+    print_summary("example1 paper d_i = 1", &rec);
     let reference = s.reference.clone().expect("has a reference");
     let make = |_: usize, spec: &dmpc::RobotSpec, model: RobotModel| {
         Ok(Box::new(Oracle {
@@ -236,7 +241,8 @@ fn wobble_perfect_information() {
 #[test]
 #[ignore = "measurement, prints figures"]
 fn wobble_message_accuracy() {
-    let s = example("example1");
+    let mut s = example("example1");
+    s.dmpc.leader_gain = 1.0;
     let log = Arc::new(Mutex::new(Vec::new()));
     let make = |_: usize, spec: &dmpc::RobotSpec, model: RobotModel| {
         Ok(Box::new(Logger {
@@ -245,7 +251,7 @@ fn wobble_message_accuracy() {
         }) as Box<dyn Controller>)
     };
     let rec = dmpc::run_with(&s, "logger", 1, &make, &mut |_, _| true).unwrap();
-    print_summary("example1 (logged)", &rec);
+    print_summary("example1 d_i = 1 (logged)", &rec);
     let log = log.lock().unwrap();
     // RMS of x̂_j(k+s|k) − x_j(k+s) (true) by s, and the same against x_j(k+s±1) (misindexing).
     for shift in [-1i64, 0, 1] {
@@ -325,14 +331,23 @@ fn wobble_variants() {
     });
     type Variant = (&'static str, Box<dyn Fn(&mut Scenario)>);
     let variants: Vec<Variant> = vec![
-        ("literal", Box::new(|_: &mut Scenario| {})),
         (
-            "no obstacles",
-            Box::new(|s: &mut Scenario| s.obstacles.clear()),
+            "literal",
+            Box::new(|s: &mut Scenario| s.dmpc.leader_gain = 1.0),
         ),
         (
-            "exact plant",
-            Box::new(|s: &mut Scenario| s.plant = exact_plant()),
+            "d_i = 1, no obstacles",
+            Box::new(|s: &mut Scenario| {
+                s.dmpc.leader_gain = 1.0;
+                s.obstacles.clear();
+            }),
+        ),
+        (
+            "d_i = 1, exact plant",
+            Box::new(|s: &mut Scenario| {
+                s.dmpc.leader_gain = 1.0;
+                s.plant = exact_plant();
+            }),
         ),
         (
             "leader gain 3",
@@ -359,8 +374,11 @@ fn wobble_variants() {
             Box::new(|s: &mut Scenario| s.dmpc.leader_gain = 1e6),
         ),
         (
-            "θ weight 0 (no heading consensus)",
-            Box::new(|s: &mut Scenario| s.dmpc.q[2] = 0.0),
+            "d_i = 1, θ weight 0 (no heading consensus)",
+            Box::new(|s: &mut Scenario| {
+                s.dmpc.leader_gain = 1.0;
+                s.dmpc.q[2] = 0.0;
+            }),
         ),
     ];
     let only = std::env::var("ONLY").ok();
@@ -433,16 +451,21 @@ fn modes(rec: &dmpc::RunRecord, from: f64) -> [f64; 4] {
 #[test]
 #[ignore = "measurement, prints figures"]
 fn wobble_modes() {
+    let literal = |mut s: Scenario| {
+        s.dmpc.leader_gain = 1.0;
+        s
+    };
     let cases: Vec<(&str, Scenario)> = vec![
-        ("example1", example("example1")),
-        ("clean start", clean_start()),
+        ("example1 d_i = 1", literal(example("example1"))),
+        ("example1 default", example("example1")),
+        ("clean start d_i = 1", literal(clean_start())),
         ("clean start, leader gain 10", {
             let mut s = clean_start();
             s.dmpc.leader_gain = 10.0;
             s
         }),
-        ("clean start, 2 robots", {
-            let mut s = clean_start();
+        ("clean start, 2 robots, d_i = 1", {
+            let mut s = literal(clean_start());
             s.robots.truncate(2);
             s.formation.offsets.truncate(2);
             s
@@ -466,7 +489,13 @@ fn wobble_modes() {
         }
     }
     // Growth from the clean start: heading common mode per 0.5 s window.
-    let rec = run(&clean_start(), ControllerKind::Sqp, 1, &mut |_, _| true).unwrap();
+    let rec = run(
+        &literal(clean_start()),
+        ControllerKind::Sqp,
+        1,
+        &mut |_, _| true,
+    )
+    .unwrap();
     for w in 0..24 {
         let (a, b) = (w * 20, (w + 1) * 20);
         let mut mx: f64 = 0.0;
@@ -481,51 +510,10 @@ fn wobble_modes() {
             mx = mx.max(c.abs());
         }
         println!(
-            "  sqp clean t {:.1}-{:.1}: max |θ common| {mx:.4}",
+            "  sqp clean d_i = 1 t {:.1}-{:.1}: max |θ common| {mx:.4}",
             a as f64 * 0.025,
             b as f64 * 0.025
         );
-    }
-}
-
-/// Deterministic optimizer (SQP from the shifted previous solution): from the clean start, a
-/// small heading kick on one robot; does the loop return to formation (stable) or not?
-#[test]
-#[ignore = "measurement, prints figures"]
-fn wobble_deterministic_kick() {
-    for (label, d, n) in [
-        ("4 robots d=1", 1.0, 4),
-        ("4 robots d=3", 3.0, 4),
-        ("4 robots d=10", 10.0, 4),
-        ("2 robots d=1", 1.0, 2),
-        ("3 robots d=1", 1.0, 3),
-    ] {
-        for kick in [0.0, 0.05] {
-            let mut s = clean_start();
-            s.robots.truncate(n);
-            s.formation.offsets.truncate(n);
-            s.sqp.warm_start = true;
-            s.dmpc.leader_gain = d;
-            s.robots[n - 1].heading += kick;
-            let rec = run(&s, ControllerKind::Sqp, 1, &mut |_, _| true).unwrap();
-            let mut line = format!("{label} kick {kick}: max|θ common| per s:");
-            for w in 0..12 {
-                let mut mx: f64 = 0.0;
-                let mut mp: f64 = 0.0;
-                for k in w * 40..(w + 1) * 40 {
-                    let m = rec.states[k].len() as f64;
-                    let mut c = 0.0;
-                    for (x, dd) in rec.states[k].iter().zip(&rec.desired[k]) {
-                        c += dmpc::cost::wrap_angle(x.pose.z - dd.z) / m;
-                        mp = mp.max(((x.pose.x - dd.x).powi(2) + (x.pose.y - dd.y).powi(2)).sqrt());
-                    }
-                    mx = mx.max(c.abs());
-                }
-                line += &format!(" {mx:.3}/{mp:.3}");
-            }
-            println!("{line}");
-            print_summary(&format!("  {label} kick {kick}"), &rec);
-        }
     }
 }
 
