@@ -195,9 +195,10 @@ fn cmd_run(a: &RunArgs) -> Result<(), Failure> {
     });
     bar.finish_and_clear();
     let record = record?;
-    if let Some(dir) = &a.out {
-        output::write_run(dir, &scenario, &record).map_err(Failure::Run)?;
-    }
+    let written = match &a.out {
+        Some(dir) => output::write_run(dir, &scenario, &record).map_err(Failure::Run)?,
+        None => Vec::new(),
+    };
     if a.json {
         let text = serde_json::to_string_pretty(&record.summary)
             .context("serialising the summary")
@@ -206,7 +207,13 @@ fn cmd_run(a: &RunArgs) -> Result<(), Failure> {
     } else {
         print_summary(&record);
         if let Some(dir) = &a.out {
-            println!("wrote {}", dir.display());
+            let plots: Vec<&str> = written
+                .iter()
+                .copied()
+                .filter(|n| n.ends_with(".svg"))
+                .collect();
+            println!("wrote {} files to {}", written.len(), dir.display());
+            println!("  plots (SVG): {}", plots.join(", "));
         }
     }
     Ok(())

@@ -65,7 +65,8 @@ pub fn world_velocities(scenario: &Scenario, record: &RunRecord) -> Result<Vec<V
 }
 
 /// All files of `run --out`: built in memory, then written.
-pub fn write_run(dir: &Path, scenario: &Scenario, record: &RunRecord) -> Result<()> {
+/// Returns the names of the files written, in order.
+pub fn write_run(dir: &Path, scenario: &Scenario, record: &RunRecord) -> Result<Vec<&'static str>> {
     let mut files: Vec<(&str, Vec<u8>)> = Vec::new();
     files.push((
         "summary.json",
@@ -165,7 +166,7 @@ pub fn write_run(dir: &Path, scenario: &Scenario, record: &RunRecord) -> Result<
     for (name, bytes) in &files {
         write_atomic(dir, name, bytes)?;
     }
-    Ok(())
+    Ok(files.into_iter().map(|(name, _)| name).collect())
 }
 
 /// `compare --out`: `comparison.json` and the flat `runs.csv`.
