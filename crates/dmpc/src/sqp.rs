@@ -71,6 +71,20 @@
 //! Xoshiro256++ stream seeded by SplitMix64 from `(seed, id, step)`, so runs are deterministic;
 //! [`SqpSettings::warm_start`] starts from the shifted previous solution instead.
 //!
+//! **Multi-start** ([`SqpSettings::multi_start`], default on): the SQP also runs from the
+//! shifted previous solution (24) and from zero torques, and the solve returns the run with the
+//! lowest true cost (26) (the status is that run's; a failed run is skipped; the fallback only if
+//! every run fails). Why: the heading error in (26) is wrapped, so every *winding* of the plan's
+//! heading (a plan that turns by ±2π over the horizon while hitting the desired headings at some
+//! samples) is a separate basin, and the wheels reach any speed within a step (±5 N·m drives
+//! `|ω|` above 100 rad/s), so a guess uniform in the torque box usually starts in a wound basin.
+//! A local method stays in its start's basin: a trust region on the step (0.25–2 N·m, measured)
+//! changes nothing. From the random guess alone the closed loop spun its robots at up to
+//! 128 rad/s (heading RMS 0.39 rad) and in Example 2 drove one into the obstacle; with the three
+//! starts no robot exceeds 0.4 rad/s (docs/paper-map.md, §4 Baselines). A solve costs up to
+//! three SQP runs; [`SolveStats::evaluations`] counts the iterations of all of them and
+//! [`SqpController::trace`] lists them in order.
+//!
 //! ## Memory
 //! The QP's sparsity structure depends only on the working-set size `m`; one clarabel solver per
 //! `m` is built the first time that size occurs and re-used afterwards through `update_P`,
@@ -136,6 +150,11 @@ pub struct SqpSettings {
     /// Iteration limit of each clarabel QP solve. Default 50 (clarabel's own default is 200;
     /// these small QPs take 8–15).
     pub qp_max_iterations: u32,
+    /// Besides the initial guess above, also run the SQP from the shifted previous solution and
+    /// from zero torques, and keep the result with the lowest true cost (26). Default true: one
+    /// local descent on the wrapped heading error stays in the winding of its start (see the
+    /// module docs, "Initial guess and randomness").
+    pub multi_start: bool,
 }
 
 impl Default for SqpSettings {
@@ -148,6 +167,7 @@ impl Default for SqpSettings {
             armijo: 1e-4,
             max_backtracks: 12,
             qp_max_iterations: 50,
+            multi_start: true,
         }
     }
 }
@@ -174,6 +194,7 @@ impl SqpSettings {
         if self.qp_max_iterations == 0 {
             return bad("sqp.qp_max_iterations", "at least one iteration");
         }
+
         Ok(())
     }
 }
@@ -582,6 +603,17 @@ pub struct SqpIteration {
     pub alpha: f64,
 }
 
+/// Where one SQP run of a solve starts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Start {
+    /// Uniform in the torque box (the paper's initial guess).
+    Random,
+    /// The previous solution shifted by one step (24).
+    Shifted,
+    /// Zero torques.
+    Zero,
+}
+
 /// How [`SqpController::iterate`] ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Outcome {
@@ -650,6 +682,8 @@ pub struct SqpController {
     scratch: DMatrix<f64>,
     chol: DMatrix<f64>,
     trace: Vec<SqpIteration>,
+    /// The best solution over the starts of one solve.
+    best: Vec<f64>,
 }
 
 impl SqpController {
@@ -707,6 +741,7 @@ impl SqpController {
             scratch: DMatrix::zeros(nu, nu),
             chol: DMatrix::zeros(nu, nu),
             trace: Vec::with_capacity(sqp.max_iterations.min(1000)),
+            best: vec![0.0; nu],
         })
     }
 
@@ -748,6 +783,7 @@ impl SqpController {
             return (u0.to_vec(), SolveStatus::Fallback, 0);
         }
         self.problem.clone_from(problem);
+        self.trace.clear();
         for (u, v) in self.u.iter_mut().zip(u0) {
             *u = v.clamp(self.lower, self.upper);
         }
@@ -1018,7 +1054,6 @@ impl SqpController {
     fn iterate(&mut self) -> (Outcome, usize) {
         let tol = self.settings.tolerance;
         let nu = self.problem.dim();
-        self.trace.clear();
         let mut f = self.problem.cost(&self.u);
         if !f.is_finite() {
             return (Outcome::Failed, 0);
@@ -1119,21 +1154,51 @@ impl Controller for SqpController {
         } else {
             self.fallback.fill(0.0);
         }
-        if self.settings.warm_start && self.has_previous {
-            self.u.copy_from_slice(&self.fallback);
-        } else {
-            let mut rng = Xoshiro256PlusPlus::seed_from_u64(self.solve_seed(obs.step));
-            let span = self.upper - self.lower;
-            for u in &mut self.u {
-                let unit = (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
-                *u = self.lower + span * unit;
+        self.trace.clear();
+        let warm = self.settings.warm_start && self.has_previous;
+        let mut starts = [Some(Start::Random); 3];
+        if warm {
+            starts[0] = Some(Start::Shifted);
+        }
+        starts[1] =
+            (self.settings.multi_start && self.has_previous && !warm).then_some(Start::Shifted);
+        starts[2] = self.settings.multi_start.then_some(Start::Zero);
+        let mut best: Option<(f64, Outcome)> = None;
+        let mut iterations = 0;
+        for start in starts.into_iter().flatten() {
+            match start {
+                Start::Shifted => self.u.copy_from_slice(&self.fallback),
+                Start::Zero => self.u.fill(0.0_f64.clamp(self.lower, self.upper)),
+                Start::Random => {
+                    let mut rng = Xoshiro256PlusPlus::seed_from_u64(self.solve_seed(obs.step));
+                    let span = self.upper - self.lower;
+                    for u in &mut self.u {
+                        let unit = (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
+                        *u = self.lower + span * unit;
+                    }
+                }
+            }
+            let (outcome, its) = self.iterate();
+            iterations += its;
+            if outcome == Outcome::Failed {
+                continue;
+            }
+            let cost = self.problem.cost(&self.u);
+            if best.is_none_or(|(c, _)| cost < c) {
+                best = Some((cost, outcome));
+                self.best.copy_from_slice(&self.u);
             }
         }
-        let (outcome, iterations) = self.iterate();
-        let status = match outcome {
-            Outcome::Converged => SolveStatus::Converged,
-            Outcome::MaxIterations => SolveStatus::MaxIterations,
-            Outcome::Failed => {
+        let status = match best {
+            Some((_, outcome)) => {
+                self.u.copy_from_slice(&self.best);
+                if outcome == Outcome::Converged {
+                    SolveStatus::Converged
+                } else {
+                    SolveStatus::MaxIterations
+                }
+            }
+            None => {
                 self.u.copy_from_slice(&self.fallback);
                 SolveStatus::Fallback
             }
