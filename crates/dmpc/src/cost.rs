@@ -38,8 +38,15 @@ use nalgebra::{Vector2, Vector3, Vector4};
 use std::f64::consts::PI;
 
 /// Wraps an angle to `(−π, π]`.
+#[inline]
 pub fn wrap_angle(a: f64) -> f64 {
-    let mut w = a % (2.0 * PI);
+    // For |a| < 2π, `a % 2π` is `a` exactly (fmod is exact and the quotient truncates to 0), so
+    // the library call, most of this function's time, is skipped without changing any result.
+    let mut w = if a.abs() < 2.0 * PI {
+        a
+    } else {
+        a % (2.0 * PI)
+    };
     if w > PI {
         w -= 2.0 * PI;
     } else if w <= -PI {
@@ -92,6 +99,115 @@ pub struct Problem {
     neighbour_positions: Vec<Vector2<f64>>,
     n_neighbours: usize,
     obstacles: Vec<Obstacle>,
+    /// The obstacles the robot can reach within the horizon (see [`Reach`]); the others
+    /// contribute exactly zero to every evaluation of this solve.
+    active_obstacles: Vec<Obstacle>,
+    /// The neighbour positions the robot can come within `R_coll` of, step by step:
+    /// `active_neighbours[active_start[s]..active_start[s + 1]]` for `x(k+s+1|k)`.
+    active_neighbours: Vec<Vector2<f64>>,
+    active_start: Vec<usize>,
+    reach: Reach,
+}
+
+/// A bound on how far the robot can move within the horizon, whatever the torques in the box.
+///
+/// The wheel step (see `mwmr_model::friction`) is `q̇⁺ = A q̇ + M⁻¹(h u − p)` with
+/// `A = I − h M⁻¹ K`, `K = H R_w²`, and a friction impulse `|p_i| ≤ h f R_w`; it is linear in
+/// `(q̇₀, u, p)`, so the planar body velocity after `s` steps, `B q̇_s` (`B` the first two rows
+/// of `J⁺`), obeys
+///
+/// `‖B q̇_s‖ ≤ ‖B Aˢ q̇₀‖ + Σ_{j<s} G_j`,  `G_j = max_{u ∈ box} ‖B Aʲ M⁻¹ u‖ h + Σ_i h f R_w ‖B Aʲ M⁻¹ e_i‖`
+///
+/// (the maximum of a norm over the box is at one of its 16 vertices). The rotation `T(θ)`
+/// preserves lengths, so the position moves by at most `h ‖B q̇‖` per step (with `q̇_{s+1}`
+/// for semi-implicit Euler, `q̇_s` for explicit), and the signed distance to an obstacle,
+/// being 1-Lipschitz, changes by at most the distance moved. An obstacle (or a neighbour's
+/// position at step `s`) farther than `R_obs` (`R_coll`) plus that reach from the start can
+/// give no penalty in this solve; a margin covers round-off in the rollout.
+#[derive(Clone, Debug)]
+struct Reach {
+    /// `B Aʲ`, `j = 0..=N_p`.
+    b_a: Vec<nalgebra::Matrix2x4<f64>>,
+    /// `G_j`, `j = 0..N_p`.
+    growth: Vec<f64>,
+    /// Cumulative bound on `‖p(k+s|k) − p(k)‖`, `s = 0..=N_p`, for the current solve.
+    distance: Vec<f64>,
+}
+
+/// Absolute slack (m) added to the reach bound and the radii before an obstacle or a
+/// neighbour is skipped: far above the round-off of a 7-step rollout, far below any radius.
+const REACH_MARGIN: f64 = 1e-6;
+
+impl Reach {
+    fn new(model: &RobotModel, horizon: usize) -> Self {
+        let p = model.params();
+        let h = p.sample_time;
+        let minv = *model.mass_matrix_inv();
+        let k = model.viscous_matrix() * (p.wheel_radius * p.wheel_radius);
+        let a = nalgebra::Matrix4::identity() - minv * k * h;
+        let b = model.jacobian_pinv().fixed_rows::<2>(0).into_owned();
+        let friction = model.friction_force() * p.wheel_radius * h;
+        let (lo, hi) = (p.torque_min, p.torque_max);
+        let mut b_a = Vec::with_capacity(horizon + 1);
+        let mut growth = Vec::with_capacity(horizon);
+        let mut power = b;
+        for j in 0..=horizon {
+            b_a.push(power);
+            if j < horizon {
+                let g = power * minv;
+                let drive = (0..16)
+                    .map(|v| {
+                        let u = Vector4::from_fn(|i, _| if v & (1 << i) != 0 { hi } else { lo });
+                        (g * u).norm()
+                    })
+                    .fold(0.0, f64::max);
+                let impulse: f64 = (0..4).map(|i| g.column(i).norm()).sum();
+                // relative slack for the round-off of these products themselves
+                growth.push((drive * h + impulse * friction) * (1.0 + 1e-9));
+            }
+            power *= a;
+        }
+        Self {
+            b_a,
+            growth,
+            distance: vec![0.0; horizon + 1],
+        }
+    }
+
+    /// Fills `distance` for a solve from wheel speeds `q0` (a NaN bound skips nothing).
+    fn update(&mut self, q0: &Vector4<f64>, integrator: Integrator, h: f64) {
+        let n = self.growth.len();
+        let speed = |s: usize, growth: f64| (self.b_a[s] * q0).norm() + growth;
+        let mut grown = 0.0; // Σ_{j<s} G_j
+        let mut previous = speed(0, 0.0);
+        self.distance[0] = 0.0;
+        for s in 0..n {
+            grown += self.growth[s];
+            let next = speed(s + 1, grown);
+            let moving = match integrator {
+                Integrator::ExplicitEuler => previous,
+                Integrator::SemiImplicitEuler => next,
+            };
+            self.distance[s + 1] = self.distance[s] + h * moving * (1.0 + 1e-9);
+            previous = next;
+        }
+    }
+}
+
+/// `J^o` (33) of one obstacle at `p`, with a square-root-free early out for discs: when
+/// `‖p − centre‖²` exceeds `(R_o + R_obs)²` by a relative margin far above round-off, the
+/// clearance exceeds `R_obs` and the term is exactly zero, as the full formula would give.
+#[inline(always)]
+fn obstacle_term(o: &Obstacle, p: &Vector2<f64>, k_obs: f64, r_obs: f64) -> f64 {
+    if let Obstacle::Circle { center, radius } = *o {
+        let t = radius + r_obs;
+        let d2 = (p.x - center[0]) * (p.x - center[0]) + (p.y - center[1]) * (p.y - center[1]);
+        if d2 > t * t * (1.0 + 1e-9) {
+            return 0.0;
+        }
+    }
+    let c = o.clearance(p);
+    if c <= r_obs { k_obs * (r_obs - c) } else { 0.0 }
 }
 
 impl Problem {
@@ -114,7 +230,6 @@ impl Problem {
         }
         let n = settings.horizon;
         Ok(Self {
-            model,
             integrator: settings.integrator,
             horizon: n,
             q: Vector3::from(settings.q),
@@ -131,6 +246,11 @@ impl Problem {
             neighbour_positions: Vec::with_capacity(8 * n),
             n_neighbours: 0,
             obstacles: Vec::new(),
+            active_obstacles: Vec::new(),
+            active_neighbours: Vec::with_capacity(8 * n),
+            active_start: vec![0; n + 1],
+            reach: Reach::new(&model, n),
+            model,
         })
     }
 
@@ -241,6 +361,36 @@ impl Problem {
                 obs.state.pose
             };
         }
+        self.update_active_sets();
+    }
+
+    /// The obstacles and neighbour positions within reach of this solve (see [`Reach`]).
+    fn update_active_sets(&mut self) {
+        let n = self.horizon;
+        let ts = self.model.params().sample_time;
+        self.reach
+            .update(&self.x0.wheel_speeds, self.integrator, ts);
+        let p0 = self.x0.pose.xy();
+        let far = |gap: f64, radius: f64, reach: f64| gap > radius + reach + REACH_MARGIN;
+        let horizon_reach = self.reach.distance[n];
+        self.active_obstacles.clear();
+        for o in &self.obstacles {
+            if !far(o.clearance(&p0), self.r_obs, horizon_reach) {
+                self.active_obstacles.push(o.clone());
+            }
+        }
+        self.active_neighbours.clear();
+        for s in 0..n {
+            self.active_start[s] = self.active_neighbours.len();
+            let reach = self.reach.distance[s + 1];
+            let row = &self.neighbour_positions[s * self.n_neighbours..(s + 1) * self.n_neighbours];
+            for q in row {
+                if !far((q - p0).norm(), self.r_coll, reach) {
+                    self.active_neighbours.push(*q);
+                }
+            }
+        }
+        self.active_start[n] = self.active_neighbours.len();
     }
 
     /// Rolls the prediction model (27) out from `x(k)` under `u` (saturated), writing
@@ -256,38 +406,67 @@ impl Problem {
     }
 
     /// The saturated torque `u(k+s|k)` from the flat decision vector.
+    #[inline]
     pub fn torque(&self, u: &[f64], s: usize) -> Torque {
         let t = Torque::new(u[4 * s], u[4 * s + 1], u[4 * s + 2], u[4 * s + 3]);
         self.model.saturate(&t)
     }
 
     /// The cost (26) of the decision `u` (length `4·N_p`). Does not allocate.
+    ///
+    /// Bit-identical to `breakdown(u).total()`: the same terms summed in the same order, with
+    /// the penalties of obstacles and neighbour positions out of reach for this solve (exactly
+    /// zero, see the `Reach` notes in the source) skipped.
+    #[inline]
     pub fn cost(&self, u: &[f64]) -> f64 {
-        self.breakdown(u).total()
+        self.evaluate(u).total()
     }
 
     /// The cost (26) of `u`, term by term.
     pub fn breakdown(&self, u: &[f64]) -> CostBreakdown {
+        self.evaluate(u)
+    }
+
+    /// The rollout and the sums of (26); the breakdown lives in registers.
+    #[inline(always)]
+    fn evaluate(&self, u: &[f64]) -> CostBreakdown {
+        let n = self.horizon;
+        let u = &u[..4 * n];
+        let (q, r) = (&self.q, &self.r);
+        let r2 = self.r_coll * self.r_coll;
         let mut c = CostBreakdown::default();
         let mut x = self.x0;
-        for s in 0..self.horizon {
+        for s in 0..n {
             let torque = self.torque(u, s);
             x = self.model.predict(&x, &torque, self.integrator);
             let e = self.pose_error(&x.pose, s);
-            let tracking = e.dot(&self.q.component_mul(&e));
+            let tracking = e.dot(&q.component_mul(&e));
             c.tracking += tracking;
-            if s + 1 == self.horizon {
+            if s + 1 == n {
                 c.terminal += self.terminal_weight * tracking;
             }
-            c.control += torque.dot(&self.r.component_mul(&torque));
+            c.control += torque.dot(&r.component_mul(&torque));
             let p = x.pose.xy();
-            c.collision += self.collision_penalty(&p, s);
-            c.obstacle += self.obstacle_penalty(&p);
+            let mut collision = 0.0;
+            let near = &self.active_neighbours[self.active_start[s]..self.active_start[s + 1]];
+            for q in near {
+                let d2 = (p - q).norm_squared();
+                if d2 <= r2 {
+                    collision += self.k_coll * (self.r_coll - d2.sqrt());
+                }
+            }
+            c.collision += collision;
+            let mut obstacle = 0.0;
+            for o in &self.active_obstacles {
+                obstacle += obstacle_term(o, &p, self.k_obs, self.r_obs);
+            }
+            c.obstacle += obstacle;
         }
         c
     }
 
     /// `x − x^d(k+s+1)` with the heading wrapped.
+    #[inline]
     pub fn pose_error(&self, pose: &Pose, s: usize) -> Vector3<f64> {
         let d = &self.desired[s];
         Vector3::new(pose.x - d.x, pose.y - d.y, wrap_angle(pose.z - d.z))
@@ -311,10 +490,7 @@ impl Problem {
     pub fn obstacle_penalty(&self, p: &Vector2<f64>) -> f64 {
         let mut sum = 0.0;
         for o in &self.obstacles {
-            let c = o.clearance(p);
-            if c <= self.r_obs {
-                sum += self.k_obs * (self.r_obs - c);
-            }
+            sum += obstacle_term(o, p, self.k_obs, self.r_obs);
         }
         sum
     }
@@ -464,6 +640,156 @@ mod tests {
         p.update(&obs);
         let u = vec![0.0; p.dim()];
         assert_relative_eq!(p.cost(&u), 0.0, epsilon = 1e-12);
+    }
+
+    /// Random torque sequences, box vertices among them, from fast and slow states: the
+    /// robot never ends farther from its start than the reach bound of the solve.
+    #[test]
+    fn reach_bounds_every_rollout() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(3);
+        for integrator in [Integrator::SemiImplicitEuler, Integrator::ExplicitEuler] {
+            let model = RobotModel::new(RobotParams::default()).expect("valid");
+            let settings = DmpcSettings {
+                integrator,
+                ..DmpcSettings::default()
+            };
+            let mut p = Problem::new(model, &settings).expect("valid");
+            let mut states = vec![State::default(); p.horizon() + 1];
+            let mut tightest = f64::INFINITY;
+            for trial in 0..400 {
+                let scale = [0.0, 1.0, 30.0, 100.0][trial % 4];
+                let state = State::new(
+                    Pose::new(1.0, -2.0, rng.random_range(-4.0..4.0)),
+                    Vector4::from_fn(|_, _| scale * rng.random_range(-1.0..1.0)),
+                );
+                let obs = Observation {
+                    id: 1,
+                    step: 0,
+                    time: 0.0,
+                    state: &state,
+                    offset: [0.0, 0.0],
+                    reference: None,
+                    inbox: &[],
+                    obstacles: &[],
+                };
+                p.update(&obs);
+                let u: Vec<f64> = (0..p.dim())
+                    .map(|_| match trial % 3 {
+                        0 => rng.random_range(-5.0..5.0),
+                        _ => [-5.0, 5.0][rng.random_range(0..2usize)],
+                    })
+                    .collect();
+                p.rollout(&u, &mut states);
+                for (s, x) in states.iter().enumerate() {
+                    let moved = (x.pose.xy() - state.pose.xy()).norm();
+                    let bound = p.reach.distance[s];
+                    assert!(moved <= bound, "step {s}: moved {moved} > bound {bound}");
+                    if s == p.horizon() {
+                        tightest = tightest.min(bound / moved.max(1e-12));
+                    }
+                }
+            }
+            // and the bound is not vacuous: within a factor of a few of what full torque does
+            assert!(tightest < 3.0, "{tightest}");
+        }
+    }
+
+    /// The cost with out-of-reach obstacles and neighbours skipped equals (26) summed over all
+    /// of them, recomputed here from the rollout and the clearance of every obstacle.
+    #[test]
+    fn skipped_penalties_match_the_full_sum() {
+        use rand::{RngExt, SeedableRng};
+        let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(8);
+        let mut p = problem();
+        let (q, r, k_coll, r_coll, k_obs, r_obs, w_t) = p.weights();
+        let state = State::new(Pose::new(0.0, 0.0, 0.3), Vector4::repeat(12.0));
+        let obstacles = [
+            Obstacle::Circle {
+                center: [0.9, 0.2],
+                radius: 0.5,
+            },
+            Obstacle::Circle {
+                center: [6.0, 0.0],
+                radius: 1.0,
+            },
+            Obstacle::Rectangle {
+                center: [0.0, 1.0],
+                length: 2.0,
+                width: 0.6,
+                angle: 0.3,
+            },
+            Obstacle::Rectangle {
+                center: [-9.0, 4.0],
+                length: 1.0,
+                width: 1.0,
+                angle: 0.0,
+            },
+        ];
+        let message = |sender, x: f64, y: f64| AgentMessage {
+            sender,
+            step: 0,
+            offset: [0.0, 0.0],
+            controls: vec![[0.0; 4]; 7],
+            states: (0..8)
+                .map(|s| [x + 0.05 * s as f64, y, 0.0, 0.0, 0.0, 0.0, 0.0])
+                .collect(),
+        };
+        let inbox = [
+            message(2, 0.3, 0.1),
+            message(3, -0.6, 0.0),
+            message(4, 5.0, 5.0),
+        ];
+        let obs = Observation {
+            id: 1,
+            step: 0,
+            time: 0.0,
+            state: &state,
+            offset: [0.0, 0.0],
+            reference: None,
+            inbox: &inbox,
+            obstacles: &obstacles,
+        };
+        p.update(&obs);
+        assert!(
+            p.active_obstacles.len() < obstacles.len(),
+            "some are out of reach"
+        );
+        let mut states = vec![State::default(); p.horizon() + 1];
+        let mut penalised = 0;
+        for _ in 0..300 {
+            let u: Vec<f64> = (0..p.dim()).map(|_| rng.random_range(-5.0..5.0)).collect();
+            p.rollout(&u, &mut states);
+            let mut full = 0.0;
+            let mut penalties = 0.0;
+            for s in 0..p.horizon() {
+                let x = &states[s + 1];
+                let e = p.pose_error(&x.pose, s);
+                let tracking = e.dot(&q.component_mul(&e));
+                full += tracking * if s + 1 == p.horizon() { 1.0 + w_t } else { 1.0 };
+                let t = p.torque(&u, s);
+                full += t.dot(&r.component_mul(&t));
+                let pos = x.pose.xy();
+                for j in 0..p.neighbour_count() {
+                    let d = (pos - p.neighbour_position(s, j)).norm();
+                    if d <= r_coll {
+                        penalties += k_coll * (r_coll - d);
+                    }
+                }
+                for o in &obstacles {
+                    let c = o.clearance(&pos);
+                    if c <= r_obs {
+                        penalties += k_obs * (r_obs - c);
+                    }
+                }
+            }
+            penalised += usize::from(penalties > 0.0);
+            assert_relative_eq!(p.cost(&u), full + penalties, max_relative = 1e-12);
+        }
+        assert!(
+            penalised > 30,
+            "the near obstacles and neighbours are hit: {penalised}"
+        );
     }
 
     #[test]

@@ -174,7 +174,12 @@ impl RobotModel {
     #[inline]
     pub fn saturate(&self, torque: &Torque) -> Torque {
         let (lo, hi) = (self.params.torque_min, self.params.torque_max);
-        torque.map(|u| u.clamp(lo, hi))
+        // Compare-and-select (NaN fails both tests and stays NaN, as with `f64::clamp`, whose
+        // `lo <= hi` assertion `RobotParams::validate` already guarantees).
+        torque.map(|u| {
+            let u = if u < lo { lo } else { u };
+            if u > hi { hi } else { u }
+        })
     }
 
     /// Kinetic energy (9), J: `½m(ẋ² + ẏ²) + ½J_z θ̇² + ½J_w Σq̇_i²`, evaluated from the body

@@ -53,10 +53,46 @@ pub(crate) struct WheelDynamics {
     damping_diagonal: Option<Vector4<f64>>,
     /// Friction torque `f_i R_w` of each wheel (N·m), ≥ 0.
     pub friction: Vector4<f64>,
+    /// `M⁻¹ (f R_w ∘ s)` for every sign vector `s ∈ {±1}⁴` (bit `i` set: `s_i = −1`): the
+    /// velocity change per unit time that friction causes when every wheel keeps turning, so
+    /// the fast path of a step costs one product with `M⁻¹` instead of two or three.
+    friction_response: [Vector4<f64>; 16],
 }
 
 fn mask_diag(mask: usize) -> Vector4<f64> {
     Vector4::from_fn(|i, _| if mask & (1 << i) != 0 { 1.0 } else { 0.0 })
+}
+
+/// The sign vector with `−1` where bit `i` of `negative` is set, `+1` elsewhere.
+fn signs(negative: usize) -> Vector4<f64> {
+    Vector4::from_fn(|i, _| if negative & (1 << i) != 0 { -1.0 } else { 1.0 })
+}
+
+/// The sign pattern of `v` for [`WheelDynamics::friction_response`]: bit `i` set when the sign
+/// bit of `v_i` is, and whether every wheel with friction (`c_i > 0`) has a non-zero speed.
+/// Branch-free (sign bits and non-short-circuit `&`/`|`), so the four wheels vectorise.
+#[inline(always)]
+fn sign_mask(v: &Vector4<f64>, c: &Vector4<f64>) -> (usize, bool) {
+    let mut negative = 0;
+    let mut stopped = false;
+    for i in 0..4 {
+        negative |= ((v[i].to_bits() >> 63) as usize) << i;
+        stopped |= (v[i] == 0.0) & (c[i] > 0.0);
+    }
+    (negative, !stopped)
+}
+
+/// `v_i s_i > 0` for every wheel with friction, `s` the pattern of `negative` (`v_i s_i` is
+/// `v_i` with its sign bit flipped where `s_i = −1`: exact, and NaN fails the test).
+#[inline(always)]
+fn keeps_signs(v: &Vector4<f64>, c: &Vector4<f64>, negative: usize) -> bool {
+    let mut ok = true;
+    for i in 0..4 {
+        let flip = (((negative >> i) & 1) as u64) << 63;
+        let signed = f64::from_bits(v[i].to_bits() ^ flip);
+        ok &= (signed > 0.0) | (c[i] <= 0.0);
+    }
+    ok
 }
 
 impl WheelDynamics {
@@ -80,6 +116,8 @@ impl WheelDynamics {
         }
         let diagonal = Matrix4::from_diagonal(&damping.diagonal());
         let damping_diagonal = (damping == diagonal).then(|| damping.diagonal());
+        let friction_response =
+            std::array::from_fn(|negative| mass_inv * friction.component_mul(&signs(negative)));
         Ok(Self {
             mass,
             mass_inv,
@@ -87,6 +125,7 @@ impl WheelDynamics {
             damping,
             damping_diagonal,
             friction,
+            friction_response,
         })
     }
 
@@ -119,6 +158,12 @@ impl WheelDynamics {
 
     /// Wheel speeds after a step `h` under the drive torque `u + u_d` held constant: explicit in
     /// the drive and viscous terms, implicit in the friction impulse (see the module doc).
+    ///
+    /// With the predictor `v* = q̇ + M⁻¹ g`, `g = h (u + u_d − K q̇)`, the step first tries the
+    /// sign pattern of `q̇`, then that of `v*`: for a pattern `s` whose wheels all keep their
+    /// sign, `v⁺ = v* − h M⁻¹ (f R_w ∘ s)` (the second product is precomputed per pattern).
+    /// Any sign pattern consistent with its own solution is the unique minimiser. Only when both
+    /// fail (a wheel stops, or friction reverses one) does the pattern search run.
     #[inline]
     pub fn velocity_step(
         &self,
@@ -128,28 +173,26 @@ impl WheelDynamics {
     ) -> Vector4<f64> {
         let g = (drive - self.viscous(q_dot)) * h;
         let c = self.friction * h;
-        // Fast path: every wheel keeps turning the way it turns, one product with M⁻¹.
-        // (Any sign pattern consistent with its own solution is the unique minimiser.)
-        let mut s = Vector4::zeros();
-        let mut moving = true;
-        for i in 0..4 {
-            if q_dot[i] > 0.0 {
-                s[i] = 1.0;
-            } else if q_dot[i] < 0.0 {
-                s[i] = -1.0;
-            } else {
-                moving &= c[i] <= 0.0;
-            }
-        }
-        if moving {
-            let v = q_dot + self.mass_inv * (g - c.component_mul(&s));
-            if (0..4).all(|i| c[i] <= 0.0 || v[i] * s[i] > 0.0) {
+        let v_star = q_dot + self.mass_inv * g;
+        // Guess 1: every wheel keeps turning the way it turns.
+        let (negative, strict) = sign_mask(q_dot, &c);
+        if strict {
+            let v = v_star - self.friction_response[negative] * h;
+            if keeps_signs(&v, &c, negative) {
                 return v;
             }
         }
-        let v_star = q_dot + self.mass_inv * g;
+        // Guess 2: every wheel turns the way the friction-free predictor says (a wheel that
+        // reverses within the step under a large torque).
+        let (negative_star, strict) = sign_mask(&v_star, &c);
+        if strict && negative_star != negative {
+            let v = v_star - self.friction_response[negative_star] * h;
+            if keeps_signs(&v, &c, negative_star) {
+                return v;
+            }
+        }
         let r = self.mass * q_dot + g; // = M v*
-        self.project(&v_star, &r, &c)
+        self.project_slow(&v_star, &r, &c)
     }
 
     /// Viscous torque `K q̇` (a diagonal `K` multiplied component-wise).
@@ -201,8 +244,18 @@ impl WheelDynamics {
                 digits[i] = if r[i] > 0.0 { 1 } else { 2 };
             }
         }
-        if let Some(x) = self.try_pattern(&digits, r, c, tol) {
-            return x;
+        // Active-set iterations from that guess (a wheel whose computed speed has the wrong
+        // sign is set to rest, a resting wheel whose holding impulse exceeds its friction is
+        // set to slip the way the impulse pushes it): usually one or two patterns. Any
+        // pattern that passes the checks is the minimiser (strict convexity), so the order in
+        // which patterns are tried changes nothing but the time; a cycle ends in the
+        // exhaustive search below.
+        for _ in 0..8 {
+            match self.try_pattern(&digits, r, c, tol) {
+                Ok(x) => return x,
+                Err(next) if next == digits => break,
+                Err(next) => digits = next,
+            }
         }
         for code in 0..81u32 {
             let mut k = code;
@@ -216,7 +269,7 @@ impl WheelDynamics {
             if skip {
                 continue;
             }
-            if let Some(x) = self.try_pattern(&digits, r, c, tol) {
+            if let Ok(x) = self.try_pattern(&digits, r, c, tol) {
                 return x;
             }
         }
@@ -224,13 +277,16 @@ impl WheelDynamics {
     }
 
     /// Pattern digit per wheel: 0 = at rest (or free when `c_i = 0`), 1 = forward, 2 = backward.
+    ///
+    /// `Ok` with the minimiser if the pattern satisfies the optimality conditions, otherwise
+    /// `Err` with the pattern an active-set step would try next (see `project_slow`).
     fn try_pattern(
         &self,
         digits: &[u8; 4],
         r: &Vector4<f64>,
         c: &Vector4<f64>,
         tol: f64,
-    ) -> Option<Vector4<f64>> {
+    ) -> Result<Vector4<f64>, [u8; 4]> {
         let mut mask = 0usize;
         let mut s = Vector4::zeros();
         for i in 0..4 {
@@ -246,22 +302,25 @@ impl WheelDynamics {
         let mut x = self.block_inv[mask] * (r - c.component_mul(&s));
         let p = r - self.mass * x;
         let x_tol = 1e-10 * x.amax();
+        let mut next = *digits;
+        let mut ok = true;
         for i in 0..4 {
             if mask & (1 << i) != 0 {
                 if c[i] > 0.0 {
                     let signed = x[i] * s[i];
                     if signed < -x_tol || signed.is_nan() {
-                        return None;
-                    }
-                    if signed < 0.0 {
+                        ok = false;
+                        next[i] = 0;
+                    } else if signed < 0.0 {
                         x[i] = 0.0; // round-off at a degenerate point
                     }
                 }
             } else if p[i].abs() > c[i] + tol || p[i].is_nan() {
-                return None;
+                ok = false;
+                next[i] = if p[i] > 0.0 { 1 } else { 2 };
             }
         }
-        Some(x)
+        if ok { Ok(x) } else { Err(next) }
     }
 
     /// Exact coordinate minimisation (soft threshold per wheel); converges for SPD `M`.

@@ -406,11 +406,12 @@ impl Pso {
                 }
                 v.fill(0.0);
             } else {
-                for j in 0..d {
+                let boxes = b.lower.iter().zip(&b.upper).zip(&b.vmax);
+                for ((x, v), ((&lo, &hi), &vm)) in x.iter_mut().zip(v.iter_mut()).zip(boxes) {
                     let (a, c) = uniform_pair(stream);
                     // min(): l + (u − l)·a can round up past u.
-                    x[j] = (b.lower[j] + (b.upper[j] - b.lower[j]) * a).min(b.upper[j]);
-                    v[j] = b.vmax[j] * (2.0 * c - 1.0);
+                    *x = (lo + (hi - lo) * a).min(hi);
+                    *v = vm * (2.0 * c - 1.0);
                 }
             }
         }
