@@ -228,6 +228,12 @@ impl Problem {
                 expected: "a finite positive gain d_i",
             });
         }
+        if !(settings.safety_margin.is_finite() && settings.safety_margin >= 0.0) {
+            return Err(DmpcError::InvalidSetting {
+                field: "dmpc.safety_margin",
+                expected: "a finite, non-negative distance in metres",
+            });
+        }
         let n = settings.horizon;
         Ok(Self {
             integrator: settings.integrator,
@@ -235,9 +241,9 @@ impl Problem {
             q: Vector3::from(settings.q),
             r: Vector4::from(settings.r),
             k_coll: settings.k_coll,
-            r_coll: settings.r_coll,
+            r_coll: settings.r_coll + settings.safety_margin,
             k_obs: settings.k_obs,
-            r_obs: settings.r_obs,
+            r_obs: settings.r_obs + settings.safety_margin,
             terminal_weight: settings.terminal_weight,
             reference_preview: settings.reference_preview,
             leader_gain: settings.leader_gain,
@@ -299,7 +305,9 @@ impl Problem {
         &self.obstacles
     }
 
-    /// `(Q diagonal, R diagonal, K_coll, R_coll, K_obs, R_obs, terminal weight)`.
+    /// `(Q diagonal, R diagonal, K_coll, R_coll, K_obs, R_obs, terminal weight)`, the radii being
+    /// where the penalties act: [`DmpcSettings::r_coll`] and [`DmpcSettings::r_obs`] plus
+    /// [`DmpcSettings::safety_margin`].
     pub fn weights(&self) -> (Vector3<f64>, Vector4<f64>, f64, f64, f64, f64, f64) {
         (
             self.q,
@@ -811,12 +819,19 @@ mod tests {
             obstacles: std::slice::from_ref(&obstacle),
         };
         p.update(&obs);
-        // Clearance 0.2 < R_obs = 0.3: K_obs · 0.1.
+        // Clearance 0.2 < R_obs + margin = 0.3 + 0.05: K_obs · 0.15.
         assert_relative_eq!(
             p.obstacle_penalty(&Vector2::new(0.0, 0.0)),
-            1e7 * 0.1,
+            1e7 * 0.15,
             epsilon = 1e-6
         );
+        // Clearance 0.4: outside.
         assert_relative_eq!(p.obstacle_penalty(&Vector2::new(-0.2, 0.0)), 0.0);
+        // Clearance 0.33: inside the margin only.
+        assert_relative_eq!(
+            p.obstacle_penalty(&Vector2::new(-0.13, 0.0)),
+            1e7 * 0.02,
+            epsilon = 1e-3
+        );
     }
 }

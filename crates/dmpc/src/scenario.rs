@@ -361,6 +361,7 @@ impl Scenario {
         non_negative("dmpc.k_obs", d.k_obs)?;
         positive("dmpc.r_coll", d.r_coll)?;
         positive("dmpc.r_obs", d.r_obs)?;
+        non_negative("dmpc.safety_margin", d.safety_margin)?;
         non_negative("dmpc.terminal_weight", d.terminal_weight)?;
         positive("dmpc.detection_range", d.detection_range)?;
         self.sqp.validate().map_err(|e| dmpc_error("sqp", &e))?;

@@ -105,6 +105,15 @@ pub struct DmpcSettings {
     /// RMS θ 0.12 rad, position 0.14 m. Measurements in `docs/paper-map.md` (§3.1, "Leader gain").
     /// Finite and positive.
     pub leader_gain: f64,
+    /// Planning margin (m) added to `R_coll` and `R_obs` where the penalties (32)–(33) start to
+    /// act; the safety conditions (22)–(23) and the violation count stay at `R_coll` and `R_obs`.
+    /// Not in the paper; our choice 0.05 m. A neighbour's assumed trajectory is one step old and
+    /// drifts from where it really goes (7 mm one step ahead, 9.5 cm seven steps ahead, measured
+    /// on Example 1), and a soft penalty trades a small intrusion against tracking, so with no
+    /// margin two robots crossing head-on came as close as 0.39 m (`R_coll` = 0.45 m, 20 seeds;
+    /// 9 of them below `R_coll`); with 0.05 m the closest was 0.457 m. `0` gives the paper's
+    /// penalties exactly. Finite and non-negative.
+    pub safety_margin: f64,
 }
 
 impl Default for DmpcSettings {
@@ -123,6 +132,7 @@ impl Default for DmpcSettings {
             integrator: Integrator::default(),
             reference_preview: true,
             leader_gain: 10.0,
+            safety_margin: 0.05,
         }
     }
 }
