@@ -441,7 +441,6 @@ impl Problem {
         let n = self.horizon;
         let u = &u[..4 * n];
         let (q, r) = (&self.q, &self.r);
-        let r2 = self.r_coll * self.r_coll;
         let mut c = CostBreakdown::default();
         let mut x = self.x0;
         for s in 0..n {
@@ -455,20 +454,9 @@ impl Problem {
             }
             c.control += torque.dot(&r.component_mul(&torque));
             let p = x.pose.xy();
-            let mut collision = 0.0;
             let near = &self.active_neighbours[self.active_start[s]..self.active_start[s + 1]];
-            for q in near {
-                let d2 = (p - q).norm_squared();
-                if d2 <= r2 {
-                    collision += self.k_coll * (self.r_coll - d2.sqrt());
-                }
-            }
-            c.collision += collision;
-            let mut obstacle = 0.0;
-            for o in &self.active_obstacles {
-                obstacle += obstacle_term(o, &p, self.k_obs, self.r_obs);
-            }
-            c.obstacle += obstacle;
+            c.collision += self.collision_sum(near, &p);
+            c.obstacle += self.obstacle_sum(&self.active_obstacles, &p);
         }
         c
     }
@@ -482,10 +470,21 @@ impl Problem {
 
     /// `Σ_j J^c` (32) at predicted position `p = p(k+s+1|k)`.
     pub fn collision_penalty(&self, p: &Vector2<f64>, s: usize) -> f64 {
-        let r2 = self.r_coll * self.r_coll;
         let row = &self.neighbour_positions[s * self.n_neighbours..(s + 1) * self.n_neighbours];
+        self.collision_sum(row, p)
+    }
+
+    /// `Σ_l J^o` (33) at predicted position `p`.
+    pub fn obstacle_penalty(&self, p: &Vector2<f64>) -> f64 {
+        self.obstacle_sum(&self.obstacles, p)
+    }
+
+    /// `Σ_j J^c` (32) at `p` over the neighbour positions `points`.
+    #[inline(always)]
+    fn collision_sum(&self, points: &[Vector2<f64>], p: &Vector2<f64>) -> f64 {
+        let r2 = self.r_coll * self.r_coll;
         let mut sum = 0.0;
-        for q in row {
+        for q in points {
             let d2 = (p - q).norm_squared();
             if d2 <= r2 {
                 sum += self.k_coll * (self.r_coll - d2.sqrt());
@@ -494,10 +493,11 @@ impl Problem {
         sum
     }
 
-    /// `Σ_l J^o` (33) at predicted position `p`.
-    pub fn obstacle_penalty(&self, p: &Vector2<f64>) -> f64 {
+    /// `Σ_l J^o` (33) at `p` over `obstacles`.
+    #[inline(always)]
+    fn obstacle_sum(&self, obstacles: &[Obstacle], p: &Vector2<f64>) -> f64 {
         let mut sum = 0.0;
-        for o in &self.obstacles {
+        for o in obstacles {
             sum += obstacle_term(o, p, self.k_obs, self.r_obs);
         }
         sum
