@@ -9,8 +9,10 @@
 //!
 //! With `-- --sqp-only` it skips PSO and prints SQP's solve times (the fastest of
 //! `REPEATS` identical solves, so the figures hold up on a busy machine), SQP iterations,
-//! clarabel's interior-point iterations and the costs reached, cold (the paper's random guess)
-//! and warm (from the cold solution shifted by one step), per case and in total;
+//! clarabel's interior-point iterations and the costs reached, cold (one descent from the
+//! paper's random guess, `multi_start = false`) and warm (one descent from the cold solution
+//! shifted by one step), per case and in total, and the totals of the default multi-start solve
+//! (three descents) re-solving the same observation;
 //! `SQP_TRACE=<case #>` also prints that case's cold iterations (`SqpController::trace`) to
 //! stderr.
 
@@ -185,6 +187,7 @@ fn sqp_only(
     }
     let mut cold = Acc::default();
     let mut warm = Acc::default();
+    let mut multi = Acc::default();
     println!(
         "| # | case | cold µs | cold SQP it | cold QP it | J cold | warm µs | warm SQP it | warm QP it | J warm |"
     );
@@ -193,10 +196,13 @@ fn sqp_only(
         let obs = case.observation();
         let mut problem = Problem::new(model.clone(), dmpc)?;
         problem.update(&obs);
-        let mut row = [Acc::default(), Acc::default()];
+        let mut row = [Acc::default(), Acc::default(), Acc::default()];
         for seed in 0..SEEDS {
-            let mut sqp =
-                SqpController::new(case.id, model.clone(), dmpc, &SqpSettings::default(), seed)?;
+            let single = SqpSettings {
+                multi_start: false,
+                ..SqpSettings::default()
+            };
+            let mut sqp = SqpController::new(case.id, model.clone(), dmpc, &single, seed)?;
             let mut plan = Plan::default();
             sqp.solve(&obs, &mut plan); // builds the clarabel solvers this problem needs
             let mut best = f64::INFINITY;
@@ -219,6 +225,30 @@ fn sqp_only(
             r.qp += qp;
             r.cost += stats.cost;
             r.fallbacks += usize::from(stats.status == dmpc::SolveStatus::Fallback);
+
+            // The default: three descents (random, shifted — here the problem's own solution
+            // shifted, as the controller has solved before —, zero).
+            let mut multi =
+                SqpController::new(case.id, model.clone(), dmpc, &SqpSettings::default(), seed)?;
+            multi.solve(&obs, &mut plan);
+            let mut best = f64::INFINITY;
+            let mut mstats = multi.solve(&obs, &mut plan);
+            for _ in 0..REPEATS {
+                let t0 = Instant::now();
+                mstats = multi.solve(&obs, &mut plan);
+                best = best.min(t0.elapsed().as_secs_f64() * 1e6);
+            }
+            let qp: u64 = multi
+                .trace()
+                .iter()
+                .map(|t| u64::from(t.qp_iterations))
+                .sum();
+            let r = &mut row[2];
+            r.us.push(best);
+            r.sqp += mstats.evaluations;
+            r.qp += qp;
+            r.cost += mstats.cost;
+            r.fallbacks += usize::from(mstats.status == dmpc::SolveStatus::Fallback);
 
             let u = sqp.solution();
             let dim = u.len();
@@ -256,7 +286,7 @@ fn sqp_only(
             row[1].qp as f64 / k,
             row[1].cost / k,
         );
-        for (acc, r) in [&mut cold, &mut warm].into_iter().zip(row) {
+        for (acc, r) in [&mut cold, &mut warm, &mut multi].into_iter().zip(row) {
             acc.us.extend(r.us);
             acc.sqp += r.sqp;
             acc.qp += r.qp;
@@ -266,7 +296,11 @@ fn sqp_only(
     }
     println!();
     let solves = (cases.len() as u64 * SEEDS) as f64;
-    for (name, acc) in [("cold", &mut cold), ("warm", &mut warm)] {
+    for (name, acc) in [
+        ("cold", &mut cold),
+        ("warm", &mut warm),
+        ("multi-start (default)", &mut multi),
+    ] {
         acc.us.sort_by(f64::total_cmp);
         let v = &acc.us;
         println!(
