@@ -4,8 +4,8 @@
 //!
 //! Two objectives on 28-D: Rastrigin, and a synthetic objective calibrated at start-up to take
 //! ≈ 200 ns (a dependent floating-point chain over `x`, the per-evaluation cost the DMPC agent
-//! expects). For each budget (50 × 5, 50 × 100) and mode (serial; parallel on rayon's pool)
-//! the report first prints
+//! expects). For each budget (50 × 5, 50 × 100) and mode (serial; parallel on rayon's pool;
+//! `r1`, `r2` per dimension or per particle) the report first prints
 //!
 //! `overhead = total solve time − evaluations × measured objective time` (serial), or
 //! `total − evaluations × objective time / threads` (parallel, against ideal scaling),
@@ -19,7 +19,7 @@ use std::time::{Duration, Instant};
 
 use criterion::{BenchmarkId, Criterion, Throughput};
 use pso::test_functions::{rastrigin, sphere};
-use pso::{GbestUpdate, Objective, Pso, PsoOptions};
+use pso::{GbestUpdate, Objective, Pso, PsoOptions, RandomCoefficients};
 
 const D: usize = 28;
 
@@ -55,12 +55,15 @@ fn objective_time<O: Objective + ?Sized>(objective: &O, points: &[f64]) -> Durat
     best
 }
 
+/// Steps for ≈ 200 ns, refined a few times (a short chain runs faster per step than a long
+/// one, so one extrapolation from a long probe undershoots).
 fn calibrate(points: &[f64]) -> Synthetic {
-    let probe = Synthetic { steps: 2000 };
-    let per_step = objective_time(&probe, points).as_secs_f64() / 2000.0;
-    Synthetic {
-        steps: ((200e-9 / per_step).round() as usize).max(1),
+    let mut synthetic = Synthetic { steps: 2000 };
+    for _ in 0..4 {
+        let t = objective_time(&synthetic, points).as_secs_f64();
+        synthetic.steps = ((synthetic.steps as f64 * 200e-9 / t).round() as usize).max(1);
     }
+    synthetic
 }
 
 fn options(iterations: usize, parallel: bool, update: GbestUpdate) -> PsoOptions {
@@ -71,6 +74,9 @@ fn options(iterations: usize, parallel: bool, update: GbestUpdate) -> PsoOptions
         ..PsoOptions::default()
     }
 }
+
+const PER_DIMENSION: RandomCoefficients = RandomCoefficients::PerDimension;
+const PER_PARTICLE: RandomCoefficients = RandomCoefficients::PerParticle;
 
 /// Wall time of one solve: the fastest of 31 batches, the figure least disturbed by other
 /// work on the machine (the objective's time is taken the same way).
@@ -98,17 +104,43 @@ fn overhead_report(objectives: &[(&str, &dyn Objective)], points: &[f64]) {
     for (name, objective) in objectives {
         let t_obj = objective_time(*objective, points).as_secs_f64();
         for iterations in [5, 100] {
-            for (mode, parallel, update) in [
-                ("serial, synchronous", false, GbestUpdate::Synchronous),
-                ("serial, sequential", false, GbestUpdate::Sequential),
-                ("parallel, synchronous", true, GbestUpdate::Synchronous),
+            for (mode, parallel, update, random) in [
+                (
+                    "serial, synchronous",
+                    false,
+                    GbestUpdate::Synchronous,
+                    PER_DIMENSION,
+                ),
+                (
+                    "serial, sequential",
+                    false,
+                    GbestUpdate::Sequential,
+                    PER_DIMENSION,
+                ),
+                (
+                    "parallel, synchronous",
+                    true,
+                    GbestUpdate::Synchronous,
+                    PER_DIMENSION,
+                ),
+                (
+                    "serial, synchronous, r per particle",
+                    false,
+                    GbestUpdate::Synchronous,
+                    PER_PARTICLE,
+                ),
+                (
+                    "serial, sequential, r per particle",
+                    false,
+                    GbestUpdate::Sequential,
+                    PER_PARTICLE,
+                ),
             ] {
-                let mut pso = Pso::new(
-                    &[-5.12; D],
-                    &[5.12; D],
-                    options(iterations, parallel, update),
-                )
-                .expect("valid options");
+                let options = PsoOptions {
+                    random_coefficients: random,
+                    ..options(iterations, parallel, update)
+                };
+                let mut pso = Pso::new(&[-5.12; D], &[5.12; D], options).expect("valid options");
                 let t = solve_time(&mut pso, *objective).as_secs_f64();
                 let evals = (pso.options().particles * iterations) as f64;
                 let ideal = if parallel {

@@ -1,10 +1,11 @@
 //! Mean best cost over seeds for Sequential vs Synchronous `Gbest` updates (and, with
 //! `--vmax a,b,c`, several velocity limits) on the 28-D test problems.
 //!
-//! `cargo run --release -p mwmr-pso --example quality -- [--seeds 50] [--vmax 0.5]`
+//! `cargo run --release -p mwmr-pso --example quality -- [--seeds 50] [--vmax 0.5]
+//! [--random per_dimension|per_particle]`
 
 use pso::test_functions::{Shifted, rastrigin, rosenbrock, sphere};
-use pso::{GbestUpdate, Objective, Pso, PsoOptions};
+use pso::{GbestUpdate, Objective, Pso, PsoOptions, RandomCoefficients};
 
 const D: usize = 28;
 
@@ -27,6 +28,11 @@ fn main() -> Result<(), pso::PsoError> {
             .map(|v| v.parse().expect("--vmax a,b"))
             .collect()
     });
+    let random = match arg("--random").as_deref() {
+        None | Some("per_dimension") => RandomCoefficients::PerDimension,
+        Some("per_particle") => RandomCoefficients::PerParticle,
+        Some(other) => panic!("--random per_dimension|per_particle, found {other}"),
+    };
     type Problem = (&'static str, Box<dyn Objective>, f64);
     let problems: Vec<Problem> = vec![
         ("sphere", Box::new(sphere), 5.12),
@@ -71,6 +77,7 @@ fn main() -> Result<(), pso::PsoError> {
                         iterations,
                         velocity_limit,
                         gbest_update: update,
+                        random_coefficients: random,
                         ..PsoOptions::default()
                     };
                     let mut pso = Pso::new(&[-half; D], &[*half; D], options)?;

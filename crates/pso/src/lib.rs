@@ -12,8 +12,9 @@
 //! x_i,j     ← clamp(x_i,j, lower_j, upper_j)                                              (38)
 //! ```
 //!
-//! with `r1, r2 ~ U[0, 1)` drawn afresh for every particle, move and dimension, (37) applied
-//! to the new velocity before (35), and (38) to the new position.
+//! with `r1, r2 ~ U[0, 1)` drawn afresh for every particle, move and dimension (or, as (34) is
+//! printed, once per particle and move: [`RandomCoefficients`]), (37) applied to the new
+//! velocity before (35), and (38) to the new position.
 //!
 //! Choices where the paper is silent (each documented where it lives):
 //! - **Counting**: `iterations` (`Nc_max`) is the number of evaluation rounds, so a solve makes
@@ -24,8 +25,9 @@
 //! - **`Gbest` update**: Algorithm 2's in-loop update ([`GbestUpdate::Sequential`]) or once per
 //!   round ([`GbestUpdate::Synchronous`], which can evaluate in parallel).
 //! - **Non-finite costs** (NaN, ±∞) are read as `+∞` ([`objective::sanitize`]).
-//! - **Randomness**: one Xoshiro256++ stream per particle, seeded from `(seed, particle)`, so
-//!   results are bit-identical for any thread count (see `src/rng.rs`).
+//! - **Randomness**: one stream per particle (eight Xoshiro128++ lanes stepped together), seeded
+//!   from `(seed, particle)`, so results are bit-identical for any thread count (see
+//!   `src/rng.rs`).
 //!
 //! The [`Pso`] workspace is allocated once and reused; a solve allocates nothing.
 //!
@@ -45,7 +47,7 @@
 //!
 //! References: J. Kennedy, R. Eberhart, "Particle swarm optimization", ICNN 1995;
 //! Y. Shi, R. Eberhart, "A modified particle swarm optimizer", ICEC 1998 (inertia weight);
-//! D. Blackman, S. Vigna, "Scrambled linear pseudorandom number generators", 2021 (Xoshiro256++).
+//! D. Blackman, S. Vigna, "Scrambled linear pseudorandom number generators", 2021 (Xoshiro128++).
 
 #![warn(missing_docs)]
 
@@ -58,5 +60,5 @@ pub mod test_functions;
 
 pub use error::PsoError;
 pub use objective::{BatchObjective, Objective};
-pub use options::{GbestUpdate, PsoOptions};
+pub use options::{GbestUpdate, PsoOptions, RandomCoefficients};
 pub use swarm::{Pso, Solution, Status};

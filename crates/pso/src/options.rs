@@ -17,6 +17,20 @@ pub enum GbestUpdate {
     Sequential,
 }
 
+/// How the random factors `r1`, `r2` of (34) are drawn.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RandomCoefficients {
+    /// Fresh `r1`, `r2` for every particle, move **and dimension** (Kennedy & Eberhart's
+    /// original PSO, Shi & Eberhart's inertia-weight PSO, pyswarms): each coordinate is pulled
+    /// towards `Pbest` and `Gbest` by its own random amount.
+    PerDimension,
+    /// Two scalars `r1`, `r2` per particle and move, shared by all dimensions: (34) as printed
+    /// ("`r1, r2` are random numbers"). The move then stays in the span of the velocity and of
+    /// the directions to `Pbest` and `Gbest`, and it needs 2 draws per move instead of `2·D`.
+    PerParticle,
+}
+
 /// Settings of a [`Pso`](crate::Pso) swarm.
 ///
 /// `Default` gives the paper's values (§4: `M_pop = 50`, `Nc_max = 5`, `w_max = 0.9`,
@@ -54,6 +68,10 @@ pub struct PsoOptions {
     /// ([`GbestUpdate::Sequential`]) on all six 28-D test problems (example `quality`,
     /// `docs/benchmarks.md`), it does not depend on particle order, and it can run in parallel.
     pub gbest_update: GbestUpdate,
+    /// How `r1`, `r2` of (34) are drawn. Default [`RandomCoefficients::PerDimension`]: see
+    /// `docs/benchmarks.md` (example `quality`) for how the two compare in quality and in the
+    /// optimiser's own time.
+    pub random_coefficients: RandomCoefficients,
     /// Evaluate the swarm on rayon's current thread pool. Default `false`: the DMPC layer
     /// parallelises across agents, one swarm per thread. Requires
     /// [`GbestUpdate::Synchronous`]: Sequential evaluations depend on each other, and
@@ -75,6 +93,7 @@ impl Default for PsoOptions {
             c2: 2.0,
             velocity_limit: 0.1,
             gbest_update: GbestUpdate::Synchronous,
+            random_coefficients: RandomCoefficients::PerParticle,
             parallel: false,
         }
     }

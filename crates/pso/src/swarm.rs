@@ -5,13 +5,13 @@
 //! scalars each. All of it, the per-particle random streams and the [`Solution`] are allocated
 //! in [`Pso::new`] and reused by every solve; a solve allocates nothing.
 
-use rand::Rng;
 use rayon::prelude::*;
 
 use crate::objective::sanitize;
-use crate::options::{GbestUpdate, PsoOptions};
+use crate::options::{GbestUpdate, PsoOptions, RandomCoefficients};
 use crate::rng::{Stream, particle_stream, split_uniforms, uniform_pair};
 use crate::{BatchObjective, Objective, PsoError};
+use rand::Rng;
 
 /// Why a solve stopped.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -105,6 +105,7 @@ struct MoveCoefficients {
     w: f64,
     c1: f64,
     c2: f64,
+    random: RandomCoefficients,
 }
 
 /// Dimensions moved per block: the random draws of a block go to a stack buffer first, so
@@ -112,7 +113,9 @@ struct MoveCoefficients {
 const BLOCK: usize = 32;
 
 /// Moves one particle: velocity (34) clamped by (37), then position (35) clamped by (38).
-/// `r1`, `r2` are drawn per dimension from the particle's own stream (see the `rng` module).
+/// `r1`, `r2` come from the particle's own stream (see the `rng` module): per dimension, one
+/// draw per dimension (`r1` from its high half, `r2` from its low half); per particle, one
+/// draw per move.
 #[inline]
 fn move_particle(
     x: &mut [f64],
@@ -124,31 +127,74 @@ fn move_particle(
     stream: &mut Stream,
 ) {
     let n = x.len();
-    let mut draws = [0u64; BLOCK];
     let mut start = 0;
-    while start < n {
-        let end = (start + BLOCK).min(n);
-        let len = end - start;
-        for d in &mut draws[..len] {
-            *d = stream.next_u64();
+    match k.random {
+        RandomCoefficients::PerDimension => {
+            let mut draws = [0u64; BLOCK];
+            while start < n {
+                let end = (start + BLOCK).min(n);
+                let draws = &mut draws[..end - start];
+                for d in draws.iter_mut() {
+                    *d = stream.next_u64();
+                }
+                move_block(x, v, pbest, gbest, bounds, k, start..end, |j| {
+                    split_uniforms(draws[j])
+                });
+                start = end;
+            }
         }
-        let x = &mut x[start..end];
-        let v = &mut v[start..len + start];
-        let (p, g) = (&pbest[start..end], &gbest[start..end]);
-        let (lo, hi, vm) = (
-            &bounds.lower[start..end],
-            &bounds.upper[start..end],
-            &bounds.vmax[start..end],
-        );
-        for j in 0..len {
-            let (r1, r2) = split_uniforms(draws[j]);
-            let xj = x[j];
-            let vj = k.w * v[j] + k.c1 * r1 * (p[j] - xj) + k.c2 * r2 * (g[j] - xj);
-            let vj = clamp(vj, -vm[j], vm[j]);
-            v[j] = vj;
-            x[j] = clamp(xj + vj, lo[j], hi[j]);
+        RandomCoefficients::PerParticle => {
+            let (r1, r2) = uniform_pair(stream);
+            move_block(x, v, pbest, gbest, bounds, k, 0..n, |_| (r1, r2));
         }
-        start = end;
+    }
+}
+
+/// The arithmetic of a move over dimensions `range`; `r(j)` gives `(r1, r2)` for the `j`-th
+/// dimension of the range.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn move_block(
+    x: &mut [f64],
+    v: &mut [f64],
+    pbest: &[f64],
+    gbest: &[f64],
+    bounds: &Bounds,
+    k: MoveCoefficients,
+    range: std::ops::Range<usize>,
+    r: impl Fn(usize) -> (f64, f64),
+) {
+    let len = range.len();
+    let x = &mut x[range.clone()];
+    let v = &mut v[range.clone()];
+    let (p, g) = (&pbest[range.clone()], &gbest[range.clone()]);
+    let (lo, hi, vm) = (
+        &bounds.lower[range.clone()],
+        &bounds.upper[range.clone()],
+        &bounds.vmax[range],
+    );
+    let (x, v, p, g) = (&mut x[..len], &mut v[..len], &p[..len], &g[..len]);
+    let (lo, hi, vm) = (&lo[..len], &hi[..len], &vm[..len]);
+    for j in 0..len {
+        let (r1, r2) = r(j);
+        let xj = x[j];
+        let vj = k.w * v[j] + k.c1 * r1 * (p[j] - xj) + k.c2 * r2 * (g[j] - xj);
+        let vj = clamp(vj, -vm[j], vm[j]);
+        v[j] = vj;
+        x[j] = clamp(xj + vj, lo[j], hi[j]);
+    }
+}
+
+/// Algorithm 2 line 2 for one particle: position uniform in the box, velocity uniform in
+/// `[−v_max, v_max]`, one draw per dimension.
+#[inline]
+fn initial_draw(x: &mut [f64], v: &mut [f64], b: &Bounds, stream: &mut Stream) {
+    let boxes = b.lower.iter().zip(&b.upper).zip(&b.vmax);
+    for ((x, v), ((&lo, &hi), &vm)) in x.iter_mut().zip(v.iter_mut()).zip(boxes) {
+        let (a, c) = uniform_pair(stream);
+        // The clamp: l + (u − l)·a can round up past u.
+        *x = clamp(lo + (hi - lo) * a, lo, hi);
+        *v = vm * (2.0 * c - 1.0);
     }
 }
 
@@ -406,13 +452,7 @@ impl Pso {
                 }
                 v.fill(0.0);
             } else {
-                let boxes = b.lower.iter().zip(&b.upper).zip(&b.vmax);
-                for ((x, v), ((&lo, &hi), &vm)) in x.iter_mut().zip(v.iter_mut()).zip(boxes) {
-                    let (a, c) = uniform_pair(stream);
-                    // min(): l + (u − l)·a can round up past u.
-                    *x = (lo + (hi - lo) * a).min(hi);
-                    *v = vm * (2.0 * c - 1.0);
-                }
+                initial_draw(x, v, b, stream);
             }
         }
         self.gbest_cost = f64::INFINITY;
@@ -448,6 +488,7 @@ impl Pso {
             w: self.options.inertia(nc),
             c1: self.options.c1,
             c2: self.options.c2,
+            random: self.options.random_coefficients,
         }
     }
 

@@ -5,7 +5,7 @@
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use proptest::prelude::*;
-use pso::{GbestUpdate, Pso, PsoOptions, Status};
+use pso::{GbestUpdate, Pso, PsoOptions, RandomCoefficients, Status};
 
 /// A box of `dim` dimensions (some degenerate, `lower == upper`) and a quadratic-plus-ripple
 /// objective whose optimum may lie outside it, so the clamp (38) is exercised.
@@ -39,22 +39,30 @@ fn options() -> impl Strategy<Value = PsoOptions> {
         0.01f64..2.0,
         any::<bool>(),
         any::<bool>(),
+        any::<bool>(),
     )
         .prop_map(
-            |(particles, iterations, w, c1, c2, velocity_limit, sequential, parallel)| PsoOptions {
-                particles,
-                iterations,
-                w_max: w,
-                w_min: w * 0.5,
-                c1,
-                c2,
-                velocity_limit,
-                gbest_update: if sequential {
-                    GbestUpdate::Sequential
-                } else {
-                    GbestUpdate::Synchronous
-                },
-                parallel: parallel && !sequential,
+            |(particles, iterations, w, c1, c2, velocity_limit, sequential, parallel, scalar)| {
+                PsoOptions {
+                    particles,
+                    iterations,
+                    w_max: w,
+                    w_min: w * 0.5,
+                    c1,
+                    c2,
+                    velocity_limit,
+                    gbest_update: if sequential {
+                        GbestUpdate::Sequential
+                    } else {
+                        GbestUpdate::Synchronous
+                    },
+                    random_coefficients: if scalar {
+                        RandomCoefficients::PerParticle
+                    } else {
+                        RandomCoefficients::PerDimension
+                    },
+                    parallel: parallel && !sequential,
+                }
             },
         )
 }

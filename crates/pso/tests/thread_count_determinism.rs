@@ -110,3 +110,14 @@ fn different_seeds_give_different_solves() {
     .expect("valid");
     assert_ne!(fingerprint(&mut pso, 1), fingerprint(&mut pso, 2));
 }
+
+#[test]
+fn per_particle_coefficients_are_bit_identical_on_1_and_4_threads() {
+    let opts = |parallel| PsoOptions {
+        random_coefficients: pso::RandomCoefficients::PerParticle,
+        ..options(parallel, GbestUpdate::Synchronous)
+    };
+    let serial = in_pool(1, opts(false), 9);
+    assert_eq!(serial, in_pool(4, opts(true), 9));
+    assert_eq!(serial, in_pool(1, opts(true), 9));
+}
