@@ -13,8 +13,8 @@
 //! paper's random guess, `multi_start = false`) and warm (one descent from the cold solution
 //! shifted by one step), per case and in total, and the totals of the default multi-start solve
 //! (three descents) re-solving the same observation;
-//! `SQP_TRACE=<case #>` also prints that case's cold iterations (`SqpController::trace`) to
-//! stderr.
+//! `SQP_TRACE=<case #>` (`SQP_TRACE_WARM=<case #>`) also prints that case's cold (warm)
+//! iterations (`SqpController::trace`) to stderr.
 
 #[path = "../benches/support/gap_problems.rs"]
 mod gap_problems;
@@ -264,6 +264,12 @@ fn sqp_only(
                 best = best.min(t0.elapsed().as_secs_f64() * 1e6);
             }
             let qp: u64 = w.trace().iter().map(|t| u64::from(t.qp_iterations)).sum();
+            if std::env::var("SQP_TRACE_WARM").ok().as_deref() == Some(&(c + 1).to_string()) {
+                for t in w.trace() {
+                    eprintln!("{t:?}");
+                }
+                eprintln!("--");
+            }
             let r = &mut row[1];
             r.us.push(best);
             r.sqp += iters;

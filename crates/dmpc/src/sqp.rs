@@ -344,6 +344,15 @@ impl Linearization {
 /// line search and the QP re-solved at the next iterate).
 const QP_TOLERANCE: f64 = 1e-7;
 
+/// clarabel's `max_step_fraction` (its default 0.99): the interior-point step goes 99.9 % of the
+/// way to the cone boundary, which saves about 0.6 interior-point iterations per QP here (10.4 →
+/// 9.8) at the same solutions (docs/benchmarks.md).
+const QP_MAX_STEP_FRACTION: f64 = 0.999;
+
+/// Longest horizon the curvature terms handle (stack buffers); longer horizons use the
+/// Gauss–Newton Hessian.
+const MAX_HORIZON: usize = 32;
+
 /// One collision or obstacle term of the working set: `K (R − d)` when `d ≤ R`.
 #[derive(Clone, Copy, Debug)]
 struct Term {
@@ -357,6 +366,8 @@ struct Term {
     /// Tangent `t̂` and curvature `κ` of the distance: `∇²_p d = κ t̂ t̂ᵀ`.
     tangent: Vector2<f64>,
     curvature: f64,
+    /// Unit normal `∇_p d` (the gradient of the distance).
+    normal: Vector2<f64>,
 }
 
 /// The curvature `κ` of an obstacle's clearance at `p` across its normal `n`, so that
@@ -505,6 +516,7 @@ impl QpCache {
             .tol_gap_rel(QP_TOLERANCE)
             .tol_feas(QP_TOLERANCE)
             .equilibrate_enable(false)
+            .max_step_fraction(QP_MAX_STEP_FRACTION)
             .iterative_refinement_enable(false)
             .direct_solve_method("qdldl".to_string())
             .build()
@@ -536,6 +548,7 @@ impl QpCache {
             return false;
         }
         // First try the persistent solver (data update), then a fresh one.
+        let settings = &self.settings;
         for attempt in 0..2 {
             let slot = &mut self.solvers[m];
             if attempt == 1 || slot.is_none() {
@@ -545,7 +558,7 @@ impl QpCache {
                     &data.a,
                     &data.b,
                     &data.cones,
-                    self.settings.clone(),
+                    settings.clone(),
                 )
                 .ok()
                 .map(|solver| QpSolver { solver });
@@ -677,6 +690,8 @@ pub struct SqpController {
     lambda: Vec<f64>,
     /// Use the penalty terms' curvature `−Σ λ_j ∇²d_j` in the Hessian (default true).
     penalty_curvature: bool,
+    /// Use the rollout's second derivatives in the Hessian (default true).
+    second_order: bool,
     /// `Σ λ_j κ_j (t̂ᵀG)ᵀ(t̂ᵀG)` and a scratch matrix for the positive-definiteness test.
     curvature: DMatrix<f64>,
     scratch: DMatrix<f64>,
@@ -737,6 +752,7 @@ impl SqpController {
             qp_scale: 1.0,
             lambda: Vec::new(),
             penalty_curvature: true,
+            second_order: false,
             curvature: DMatrix::zeros(nu, nu),
             scratch: DMatrix::zeros(nu, nu),
             chol: DMatrix::zeros(nu, nu),
@@ -760,6 +776,14 @@ impl SqpController {
     /// see the module docs). On by default; off gives the pure Gauss–Newton Hessian.
     pub fn set_penalty_curvature(&mut self, on: bool) {
         self.penalty_curvature = on;
+    }
+
+    /// Whether the Hessian includes the rollout's second derivatives (the positions' curvature
+    /// in the torques through the heading, weighted by the tracking residuals and the penalty
+    /// multipliers; see the module docs). On by default; with [`Self::set_penalty_curvature`]
+    /// off as well the Hessian is pure Gauss–Newton.
+    pub fn set_second_order(&mut self, on: bool) {
+        self.second_order = on;
     }
 
     /// The iterations of the last solve, in order (for diagnostics, tests and benchmarks).
@@ -867,6 +891,7 @@ impl SqpController {
                     key,
                     tangent: Vector2::new(-normal.y, normal.x),
                     curvature,
+                    normal,
                 });
                 for t in 0..n {
                     for c in 0..4 {
@@ -915,8 +940,8 @@ impl SqpController {
             self.hessian[(i, i)] += 2.0 * r[i % 4];
             self.gradient[i] += 2.0 * r[i % 4] * self.u[i];
         }
-        if self.penalty_curvature {
-            self.add_penalty_curvature();
+        if self.penalty_curvature || self.second_order {
+            self.add_curvature();
         }
         let m = self.terms.len();
         debug_assert_eq!(self.term_rows.len(), m * nu);
@@ -975,40 +1000,133 @@ impl SqpController {
         }
     }
 
-    /// Adds `−Σ_j λ_j κ_j (t̂_jᵀ G_s)ᵀ(t̂_jᵀ G_s)` (the distances' curvature, Gauss–Newton in the
-    /// dynamics) to the Hessian, halved while the Hessian would not be positive definite and
-    /// dropped after three halvings, so that every QP stays strictly convex.
-    fn add_penalty_curvature(&mut self) {
+    /// Fills `self.curvature` with `C` such that `H_GN − C` is the Hessian of the ℓ₁
+    /// Lagrangian (with the previous QP's multipliers): the penalty terms' distance curvature
+    /// `Σ_j λ_j κ_j (t̂_jᵀ G_s)ᵀ(t̂_jᵀ G_s)` ([`Self::set_penalty_curvature`]) and minus the
+    /// rollout's second derivatives ([`Self::set_second_order`]; see the module docs). Returns
+    /// whether anything was added.
+    fn curvature_term(&mut self) -> bool {
         let n = self.problem.horizon();
         let nu = 4 * n;
         self.curvature.fill(0.0);
         let mut any = false;
-        let mut row = [0.0; 4 * 32];
-        if nu > row.len() {
-            return;
+        let mut row = [0.0; 4 * MAX_HORIZON];
+        if n > MAX_HORIZON {
+            return false;
         }
-        for term in &self.terms {
-            let lambda = self.lambda.get(term.key).copied().unwrap_or(0.0);
-            let w = lambda * term.curvature;
-            if !(w > 0.0 && w.is_finite()) {
+        if self.penalty_curvature {
+            for term in &self.terms {
+                let lambda = self.lambda.get(term.key).copied().unwrap_or(0.0);
+                let w = lambda * term.curvature;
+                if !(w > 0.0 && w.is_finite()) {
+                    continue;
+                }
+                any = true;
+                let s = term.step;
+                let len = 4 * (s + 1);
+                for t in 0..=s {
+                    let g = &self.sens[s * n + t];
+                    for c in 0..4 {
+                        row[4 * t + c] = term.tangent.x * g[(0, c)] + term.tangent.y * g[(1, c)];
+                    }
+                }
+                for j in 0..len {
+                    for i in 0..len {
+                        self.curvature[(i, j)] += w * row[i] * row[j];
+                    }
+                }
+            }
+        }
+        if self.second_order {
+            any |= self.rollout_second_order(&mut row[..nu]);
+        }
+        any
+    }
+
+    /// Subtracts from `self.curvature` the second derivatives of the rollout weighted by the
+    /// adjoint of the positions: `Σ_t ∇²_u [h ν_tᵀ R(θ_t) c_t]` with `c_t = (J⁺ v_t)_xy`
+    /// (`v_t` the wheel speeds that move step `t`), `ν_t = Σ_{s ≥ t} (2 W_s e_s − Σ_j λ_j n_j)_xy`.
+    /// `θ_t` and `v_t` are affine in `u` (sign pattern held), so with `a = ∂θ_t/∂u`,
+    /// `w = h (∂c_t/∂u)ᵀ R'(θ_t)ᵀ ν_t` the term is `−h (ν_tᵀ R c_t) a aᵀ + a wᵀ + w aᵀ`.
+    fn rollout_second_order(&mut self, a: &mut [f64]) -> bool {
+        let n = self.problem.horizon();
+        let nu = 4 * n;
+        let (q, _, _, _, _, _, w_t) = self.problem.weights();
+        let h = self.problem.model().params().sample_time;
+        let semi = self.problem.integrator() == Integrator::SemiImplicitEuler;
+        let jp = *self.lin.model().jacobian_pinv();
+        let mut adjoint = [Vector2::zeros(); MAX_HORIZON];
+        let mut acc = Vector2::<f64>::zeros();
+        for s in (0..n).rev() {
+            let scale = if s + 1 == n { 1.0 + w_t } else { 1.0 };
+            for k in 0..2 {
+                acc[k] += 2.0 * (q[k] * scale).max(0.0).sqrt() * self.residual[3 * s + k];
+            }
+            for term in self.terms.iter().filter(|t| t.step == s) {
+                let lambda = self.lambda.get(term.key).copied().unwrap_or(0.0);
+                if lambda.is_finite() {
+                    acc -= term.normal * lambda;
+                }
+            }
+            adjoint[s] = acc;
+        }
+        let mut w = [0.0; 4 * MAX_HORIZON];
+        let mut any = false;
+        // θ_0 is fixed, so step 0 contributes nothing.
+        for (t, &nu_t) in adjoint.iter().enumerate().take(n).skip(1) {
+            if !(nu_t.x.is_finite() && nu_t.y.is_finite()) || nu_t.norm_squared() <= 0.0 {
                 continue;
             }
             any = true;
-            let s = term.step;
-            let len = 4 * (s + 1);
-            for t in 0..=s {
-                let g = &self.sens[s * n + t];
+            let (sn, cs) = self.states[t].pose.z.sin_cos();
+            let v = if semi {
+                self.states[t + 1].wheel_speeds
+            } else {
+                self.states[t].wheel_speeds
+            };
+            let cx = (0..4).map(|k| jp[(0, k)] * v[k]).sum::<f64>();
+            let cy = (0..4).map(|k| jp[(1, k)] * v[k]).sum::<f64>();
+            // νᵀ R c and R'ᵀ ν (R = [c −s; s c], R' = [−s −c; c −s]).
+            let nrc = nu_t.x * (cs * cx - sn * cy) + nu_t.y * (sn * cx + cs * cy);
+            let rx = -sn * nu_t.x + cs * nu_t.y;
+            let ry = -cs * nu_t.x - sn * nu_t.y;
+            // h J⁺_xyᵀ (R'ᵀ ν).
+            let jr: [f64; 4] = std::array::from_fn(|k| h * (jp[(0, k)] * rx + jp[(1, k)] * ry));
+            // Steps whose torques move v_t: 0..=t (semi-implicit) or 0..t (explicit).
+            let (v_row, v_len) = if semi { (t, t + 1) } else { (t - 1, t) };
+            for tau in 0..v_len {
+                let g = &self.sens[v_row * n + tau];
                 for c in 0..4 {
-                    row[4 * t + c] = term.tangent.x * g[(0, c)] + term.tangent.y * g[(1, c)];
+                    w[4 * tau + c] = (0..4).map(|k| jr[k] * g[(3 + k, c)]).sum::<f64>();
                 }
             }
+            let wl = 4 * v_len;
+            let al = 4 * t;
+            for tau in 0..t {
+                let g = &self.sens[(t - 1) * n + tau];
+                for c in 0..4 {
+                    a[4 * tau + c] = g[(2, c)];
+                }
+            }
+            let len = wl.max(al).min(nu);
             for j in 0..len {
+                let aj = if j < al { a[j] } else { 0.0 };
+                let wj = if j < wl { w[j] } else { 0.0 };
                 for i in 0..len {
-                    self.curvature[(i, j)] += w * row[i] * row[j];
+                    let ai = if i < al { a[i] } else { 0.0 };
+                    let wi = if i < wl { w[i] } else { 0.0 };
+                    self.curvature[(i, j)] -= -h * nrc * ai * aj + ai * wj + wi * aj;
                 }
             }
         }
-        if !any {
+        any
+    }
+
+    /// Subtracts the curvature term ([`Self::curvature_term`]) from the Hessian, halved while
+    /// the Hessian would not be positive definite and dropped after three halvings, so that
+    /// every QP stays strictly convex.
+    fn add_curvature(&mut self) {
+        if !self.curvature_term() {
             return;
         }
         let mut factor = 1.0;
@@ -1058,6 +1176,8 @@ impl SqpController {
         if !f.is_finite() {
             return (Outcome::Failed, 0);
         }
+        // The predicted decrease of the last full step (α = 1), for the termination test below.
+        let mut last_full_pred: Option<f64> = None;
         // Every iteration that does not return accepts a step, so `it` counts accepted steps.
         for it in 0..self.settings.max_iterations {
             let m = self.linearize();
@@ -1125,6 +1245,21 @@ impl SqpController {
             f = ft;
             if decrease <= tol || alpha * step_norm <= tol * u_norm {
                 return (Outcome::Converged, it + 1);
+            }
+            // Two full steps in a row whose predicted decreases contract at the rate
+            // `ρ = Δm_k / Δm_{k−1} < 1`: the next QP would predict about `ρ Δm_k`; if that is
+            // below the tolerance, the next iteration would stop without a step, so stop now
+            // and save its QP.
+            if alpha >= 1.0 {
+                if let Some(previous) = last_full_pred {
+                    let rate = pred / previous;
+                    if rate < 1.0 && rate * pred <= tol * f.abs().max(1.0) {
+                        return (Outcome::Converged, it + 1);
+                    }
+                }
+                last_full_pred = Some(pred);
+            } else {
+                last_full_pred = None;
             }
         }
         (Outcome::MaxIterations, self.settings.max_iterations)
@@ -1274,6 +1409,85 @@ mod tests {
         let inside = Vector2::new(1.1, 2.0);
         let (_, n) = clearance_and_normal(&circle, &inside);
         assert!(obstacle_curvature(&circle, &inside, &n).abs() <= 0.0);
+    }
+
+    /// The Gauss–Newton Hessian with the rollout's second derivatives is the cost's Hessian
+    /// (fourth-order central differences of the true cost), away from penalties, stiction and
+    /// saturation; Gauss–Newton alone is not.
+    #[test]
+    fn second_order_hessian_matches_central_differences() {
+        use crate::{Controller, DmpcSettings, Observation, Plan, Reference};
+        use mwmr_model::{Integrator, Pose, RobotModel, RobotParams, State, WheelSpeeds};
+        for integrator in [Integrator::SemiImplicitEuler, Integrator::ExplicitEuler] {
+            let model = RobotModel::new(RobotParams::default()).expect("paper parameters");
+            let dmpc = DmpcSettings {
+                integrator,
+                ..DmpcSettings::default()
+            };
+            let mut sqp =
+                super::SqpController::new(1, model, &dmpc, &super::SqpSettings::default(), 3)
+                    .expect("valid settings");
+            // A reference far off so that the tracking residuals (the second-order weights)
+            // are large.
+            let reference = Reference::Line {
+                start: [1.5, -0.8],
+                velocity: [1.0, 0.5],
+                heading: 1.2,
+            };
+            let state = State {
+                pose: Pose::new(0.1, 0.2, 0.4),
+                wheel_speeds: WheelSpeeds::new(6.0, -4.0, 5.0, -7.0),
+            };
+            let obs = Observation {
+                id: 1,
+                step: 0,
+                time: 0.0,
+                state: &state,
+                offset: [0.0, 0.0],
+                reference: Some(&reference),
+                inbox: &[],
+                obstacles: &[],
+            };
+            sqp.solve(&obs, &mut Plan::default()); // sets the problem
+            let nu = sqp.problem.dim();
+            for (i, u) in sqp.u.iter_mut().enumerate() {
+                *u = 1.5 * ((i as f64) * 0.7).sin();
+            }
+            let u0 = sqp.u.clone();
+            let _ = sqp.linearize();
+            let hessian_gn = {
+                sqp.set_penalty_curvature(false);
+                sqp.set_second_order(false);
+                let _ = sqp.linearize();
+                sqp.hessian.clone()
+            };
+            sqp.set_second_order(true);
+            let _ = sqp.linearize();
+            assert!(sqp.curvature_term());
+            let exact = &hessian_gn - &sqp.curvature;
+            let f = |u: &[f64]| sqp.problem.cost(u);
+            let h = 1e-3;
+            let mut fd = DMatrix::zeros(nu, nu);
+            let mut v = u0.clone();
+            for i in 0..nu {
+                for j in 0..=i {
+                    let mut at = |di: f64, dj: f64| {
+                        v.copy_from_slice(&u0);
+                        v[i] += di;
+                        v[j] += dj;
+                        f(&v)
+                    };
+                    let d = (at(h, h) - at(h, -h) - at(-h, h) + at(-h, -h)) / (4.0 * h * h);
+                    fd[(i, j)] = d;
+                    fd[(j, i)] = d;
+                }
+            }
+            let scale = fd.amax();
+            let err_exact = (&exact - &fd).amax() / scale;
+            let err_gn = (&hessian_gn - &fd).amax() / scale;
+            assert!(err_exact < 1e-5, "{integrator:?}: exact {err_exact:e}");
+            assert!(err_gn > 1e2 * err_exact, "{integrator:?}: GN {err_gn:e}");
+        }
     }
 
     #[test]
