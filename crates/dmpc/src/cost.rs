@@ -408,7 +408,7 @@ impl Problem {
         states[0] = x;
         for s in 0..self.horizon {
             let torque = self.torque(u, s);
-            x = self.model.predict(&x, &torque, self.integrator);
+            x = self.model.predict_saturated(&x, &torque, self.integrator);
             states[s + 1] = x;
         }
     }
@@ -445,7 +445,7 @@ impl Problem {
         let mut x = self.x0;
         for s in 0..n {
             let torque = self.torque(u, s);
-            x = self.model.predict(&x, &torque, self.integrator);
+            x = self.model.predict_saturated(&x, &torque, self.integrator);
             let e = self.pose_error(&x.pose, s);
             let tracking = e.dot(&q.component_mul(&e));
             c.tracking += tracking;

@@ -15,13 +15,15 @@
 //!   heading error about equal (figures in `docs/paper-map.md`, "§2.1 Model").
 //!
 //! Torques are saturated to `[torque_min, torque_max]` inside [`crate::RobotModel::predict`]
-//! (constraint (28)).
+//! (constraint (28)). The heading's sine and cosine come from [`crate::trig::sin_cos`].
 
 use serde::{Deserialize, Serialize};
 
+use nalgebra::Vector3;
+
 use crate::dynamics::RobotModel;
-use crate::kinematics::rotate;
 use crate::state::{State, Torque};
+use crate::trig::sin_cos;
 
 /// How [`RobotModel::predict`] steps the pose (serde: `explicit_euler`, `semi_implicit_euler`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -54,15 +56,26 @@ impl RobotModel {
     /// ```
     #[inline]
     pub fn predict(&self, state: &State, torque: &Torque, integrator: Integrator) -> State {
+        self.predict_saturated(state, &self.saturate(torque), integrator)
+    }
+
+    /// [`predict`](Self::predict) for a torque that already lies in the torque box (as
+    /// [`saturate`](Self::saturate) returns it): the same result without saturating again.
+    /// A torque outside the box is used as given.
+    ///
+    /// `T(θ)` uses [`crate::trig::sin_cos`] (within an ulp of the C library's, cheaper).
+    #[inline]
+    pub fn predict_saturated(&self, state: &State, u: &Torque, integrator: Integrator) -> State {
         let h = self.params().sample_time;
-        let u = self.saturate(torque);
         let q_dot = &state.wheel_speeds;
-        let next = self.wheels.velocity_step(q_dot, &u, h);
+        let next = self.wheels.velocity_step(q_dot, u, h);
         let moving = match integrator {
             Integrator::ExplicitEuler => q_dot,
             Integrator::SemiImplicitEuler => &next,
         };
-        let pose_dot = rotate(state.pose[2], &(self.jacobian_pinv() * moving));
+        let v = self.jacobian_pinv() * moving;
+        let (s, c) = sin_cos(state.pose[2]);
+        let pose_dot = Vector3::new(c * v[0] - s * v[1], s * v[0] + c * v[1], v[2]);
         State {
             pose: state.pose + pose_dot * h,
             wheel_speeds: next,

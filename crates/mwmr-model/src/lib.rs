@@ -49,6 +49,7 @@ pub mod kinematics;
 pub mod params;
 pub mod plant;
 pub mod state;
+pub mod trig;
 pub mod uncertainty;
 
 pub use disturbance::DisturbanceProfile;
