@@ -12,6 +12,9 @@
 //!
 //! The plant keeps the C library's `sin_cos`: only the controller's internal model uses this.
 
+// The constants are written as fdlibm publishes them (more digits than a double holds).
+#![allow(clippy::excessive_precision)]
+
 /// π/2's leading 33 bits: `k · P1` is exact for `|k| < 2²⁰`.
 const PIO2_1: f64 = 1.570_796_326_734_125_614_17e+00;
 /// π/2 − `PIO2_1`.
