@@ -62,8 +62,7 @@ fn kernel_cos(x: f64) -> f64 {
 /// `(sin x, cos x)`.
 #[inline]
 pub fn sin_cos(x: f64) -> (f64, f64) {
-    // Also false for NaN.
-    if !(x.abs() <= LIMIT) {
+    if x.is_nan() || x.abs() > LIMIT {
         return x.sin_cos();
     }
     // Round x·2/π to the nearest integer by adding and subtracting 1.5·2⁵² (no `roundsd`
