@@ -68,9 +68,12 @@ pub struct PsoOptions {
     /// ([`GbestUpdate::Sequential`]) on all six 28-D test problems (example `quality`,
     /// `docs/benchmarks.md`), it does not depend on particle order, and it can run in parallel.
     pub gbest_update: GbestUpdate,
-    /// How `r1`, `r2` of (34) are drawn. Default [`RandomCoefficients::PerDimension`]: see
-    /// `docs/benchmarks.md` (example `quality`) for how the two compare in quality and in the
-    /// optimiser's own time.
+    /// How `r1`, `r2` of (34) are drawn. Default [`RandomCoefficients::PerParticle`], (34) as
+    /// printed: at the paper's 50 × 5 budget it reached a lower mean best cost than
+    /// [`RandomCoefficients::PerDimension`] on all six 28-D test problems, with half the
+    /// optimiser's own time; at large budgets (50 × 100 and more) per-dimension coefficients
+    /// converge further on smooth problems (sphere, Rosenbrock), so choose them there
+    /// (example `quality`, `docs/benchmarks.md`).
     pub random_coefficients: RandomCoefficients,
     /// Evaluate the swarm on rayon's current thread pool. Default `false`: the DMPC layer
     /// parallelises across agents, one swarm per thread. Requires

@@ -130,7 +130,9 @@ fn warm_starts(x0: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<Vec<f64>>> {
 /// the result reproducible; ``x0`` gives warm starts (one point or one per row) that replace
 /// the first particles. Further keywords are :class:`PsoOptions` fields of the Rust crate:
 /// ``w_max``, ``w_min``, ``c1``, ``c2``, ``velocity_limit`` (fraction of each range),
-/// ``gbest_update`` (``"synchronous"`` or ``"sequential"``).
+/// ``gbest_update`` (``"synchronous"`` or ``"sequential"``), ``random_coefficients``
+/// (``"per_particle"``, the default: one ``r1``, ``r2`` per particle and move as (34) is
+/// printed, or ``"per_dimension"``).
 ///
 /// An exception raised by ``fun`` stops the evaluations and is raised again, unchanged.
 /// Bad bounds or options raise :class:`PsoError`; a non-callable ``fun`` ``TypeError``.
