@@ -187,14 +187,34 @@ fn move_block(
 
 /// Algorithm 2 line 2 for one particle: position uniform in the box, velocity uniform in
 /// `[−v_max, v_max]`, one draw per dimension.
+/// The draws of a block go to a stack buffer first (as in [`move_particle`]), so that the
+/// conversions and the arithmetic vectorise.
 #[inline]
 fn initial_draw(x: &mut [f64], v: &mut [f64], b: &Bounds, stream: &mut Stream) {
-    let boxes = b.lower.iter().zip(&b.upper).zip(&b.vmax);
-    for ((x, v), ((&lo, &hi), &vm)) in x.iter_mut().zip(v.iter_mut()).zip(boxes) {
-        let (a, c) = uniform_pair(stream);
-        // The clamp: l + (u − l)·a can round up past u.
-        *x = clamp(lo + (hi - lo) * a, lo, hi);
-        *v = vm * (2.0 * c - 1.0);
+    let n = x.len();
+    let mut draws = [0u64; BLOCK];
+    let mut start = 0;
+    while start < n {
+        let end = (start + BLOCK).min(n);
+        let draws = &mut draws[..end - start];
+        for d in draws.iter_mut() {
+            *d = stream.next_u64();
+        }
+        let boxes = b.lower[start..end]
+            .iter()
+            .zip(&b.upper[start..end])
+            .zip(&b.vmax[start..end]);
+        let rows = x[start..end]
+            .iter_mut()
+            .zip(&mut v[start..end])
+            .zip(&*draws);
+        for (((x, v), &d), ((&lo, &hi), &vm)) in rows.zip(boxes) {
+            let (a, c) = split_uniforms(d);
+            // The clamp: l + (u − l)·a can round up past u.
+            *x = clamp(lo + (hi - lo) * a, lo, hi);
+            *v = vm * (2.0 * c - 1.0);
+        }
+        start = end;
     }
 }
 
