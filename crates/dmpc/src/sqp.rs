@@ -85,6 +85,16 @@
 //! three SQP runs; [`SolveStats::evaluations`] counts the iterations of all of them and
 //! [`SqpController::trace`] lists them in order.
 //!
+//! **The random start is skipped when the shifted run is unwound**: with a previous solution the
+//! shifted start runs first, and if its plan follows the desired headings without winding (the
+//! raw heading difference stays within `π/2` of one multiple of `2π` over the horizon, so the
+//! plan neither turns through nor sits near the ±π seam of the wrapped error), the random start,
+//! whose purpose is the paper's guess and another winding, is not run; the zero-torque start
+//! always runs (in Example 3, skipping it too raised the heading RMS by a quarter and added a
+//! safety violation). This keeps the closed-loop figures of Examples 1–3 (equal in Examples 1
+//! and 2, equal or better in Example 3 over seeds 1–3) at a third to a half of the solve time
+//! (docs/benchmarks.md, "SQP-DMPC agent-step and optimality gap").
+//!
 //! ## Memory
 //! The QP's sparsity structure depends only on the working-set size `m`; one clarabel solver per
 //! `m` is built the first time that size occurs and re-used afterwards through `update_P`,
@@ -151,9 +161,10 @@ pub struct SqpSettings {
     /// these small QPs take 8–15).
     pub qp_max_iterations: u32,
     /// Besides the initial guess above, also run the SQP from the shifted previous solution and
-    /// from zero torques, and keep the result with the lowest true cost (26). Default true: one
-    /// local descent on the wrapped heading error stays in the winding of its start (see the
-    /// module docs, "Initial guess and randomness").
+    /// from zero torques, and keep the result with the lowest true cost (26); the random guess is
+    /// skipped when the shifted run's plan is unwound. Default true: one local descent on the
+    /// wrapped heading error stays in the winding of its start (see the module docs, "Initial
+    /// guess and randomness").
     pub multi_start: bool,
 }
 
@@ -694,6 +705,8 @@ pub struct SqpController {
     second_order: bool,
     /// `Σ λ_j κ_j (t̂ᵀG)ᵀ(t̂ᵀG)` and a scratch matrix for the positive-definiteness test.
     curvature: DMatrix<f64>,
+    /// Minus the rollout's second-order term of the Hessian ([`Self::rollout_second_order`]).
+    second: DMatrix<f64>,
     scratch: DMatrix<f64>,
     chol: DMatrix<f64>,
     trace: Vec<SqpIteration>,
@@ -754,6 +767,7 @@ impl SqpController {
             penalty_curvature: true,
             second_order: false,
             curvature: DMatrix::zeros(nu, nu),
+            second: DMatrix::zeros(nu, nu),
             scratch: DMatrix::zeros(nu, nu),
             chol: DMatrix::zeros(nu, nu),
             trace: Vec::with_capacity(sqp.max_iterations.min(1000)),
@@ -824,6 +838,30 @@ impl SqpController {
     fn solve_seed(&self, step: u64) -> u64 {
         let id = splitmix64(u64::from(self.id) ^ splitmix64(step));
         splitmix64(self.seed ^ id)
+    }
+
+    /// Whether the plan `self.u` follows the desired headings without winding: along the
+    /// horizon, the raw heading difference `θ(k+s+1) − θ^d(k+s+1)` stays within `π/2` of one
+    /// and the same multiple of `2π` (so the wrapped error (26) is the raw one shifted by a
+    /// constant, and the plan neither turns through the ±π seam nor sits near it).
+    fn unwound(&mut self) -> bool {
+        let n = self.problem.horizon();
+        self.problem.rollout(&self.u, &mut self.states);
+        let mut turns = None;
+        for s in 0..n {
+            let raw = self.states[s + 1].pose.z - self.problem.desired()[s].z;
+            let k = (raw / std::f64::consts::TAU).round();
+            let rest = raw - k * std::f64::consts::TAU;
+            if rest.is_nan() || rest.abs() > std::f64::consts::FRAC_PI_2 {
+                return false;
+            }
+            match turns {
+                None => turns = Some(k),
+                Some(t) if (t - k).abs() > 0.5 => return false,
+                Some(_) => {}
+            }
+        }
+        true
     }
 
     /// Rolls the model out at `self.u` with Jacobians, and fills the Gauss–Newton QP data.
@@ -1000,57 +1038,55 @@ impl SqpController {
         }
     }
 
-    /// Fills `self.curvature` with `C` such that `H_GN − C` is the Hessian of the ℓ₁
-    /// Lagrangian (with the previous QP's multipliers): the penalty terms' distance curvature
-    /// `Σ_j λ_j κ_j (t̂_jᵀ G_s)ᵀ(t̂_jᵀ G_s)` ([`Self::set_penalty_curvature`]) and minus the
-    /// rollout's second derivatives ([`Self::set_second_order`]; see the module docs). Returns
-    /// whether anything was added.
-    fn curvature_term(&mut self) -> bool {
+    /// Fills `self.curvature` with the penalty terms' distance curvature
+    /// `Σ_j λ_j κ_j (t̂_jᵀ G_s)ᵀ(t̂_jᵀ G_s)` (to be subtracted from the Hessian). Returns whether
+    /// it is non-zero.
+    fn penalty_curvature_term(&mut self) -> bool {
         let n = self.problem.horizon();
-        let nu = 4 * n;
         self.curvature.fill(0.0);
         let mut any = false;
         let mut row = [0.0; 4 * MAX_HORIZON];
         if n > MAX_HORIZON {
             return false;
         }
-        if self.penalty_curvature {
-            for term in &self.terms {
-                let lambda = self.lambda.get(term.key).copied().unwrap_or(0.0);
-                let w = lambda * term.curvature;
-                if !(w > 0.0 && w.is_finite()) {
-                    continue;
-                }
-                any = true;
-                let s = term.step;
-                let len = 4 * (s + 1);
-                for t in 0..=s {
-                    let g = &self.sens[s * n + t];
-                    for c in 0..4 {
-                        row[4 * t + c] = term.tangent.x * g[(0, c)] + term.tangent.y * g[(1, c)];
-                    }
-                }
-                for j in 0..len {
-                    for i in 0..len {
-                        self.curvature[(i, j)] += w * row[i] * row[j];
-                    }
+        for term in &self.terms {
+            let lambda = self.lambda.get(term.key).copied().unwrap_or(0.0);
+            let w = lambda * term.curvature;
+            if !(w > 0.0 && w.is_finite()) {
+                continue;
+            }
+            any = true;
+            let s = term.step;
+            let len = 4 * (s + 1);
+            for t in 0..=s {
+                let g = &self.sens[s * n + t];
+                for c in 0..4 {
+                    row[4 * t + c] = term.tangent.x * g[(0, c)] + term.tangent.y * g[(1, c)];
                 }
             }
-        }
-        if self.second_order {
-            any |= self.rollout_second_order(&mut row[..nu]);
+            for j in 0..len {
+                for i in 0..len {
+                    self.curvature[(i, j)] += w * row[i] * row[j];
+                }
+            }
         }
         any
     }
 
-    /// Subtracts from `self.curvature` the second derivatives of the rollout weighted by the
-    /// adjoint of the positions: `Σ_t ∇²_u [h ν_tᵀ R(θ_t) c_t]` with `c_t = (J⁺ v_t)_xy`
-    /// (`v_t` the wheel speeds that move step `t`), `ν_t = Σ_{s ≥ t} (2 W_s e_s − Σ_j λ_j n_j)_xy`.
-    /// `θ_t` and `v_t` are affine in `u` (sign pattern held), so with `a = ∂θ_t/∂u`,
-    /// `w = h (∂c_t/∂u)ᵀ R'(θ_t)ᵀ ν_t` the term is `−h (ν_tᵀ R c_t) a aᵀ + a wᵀ + w aᵀ`.
-    fn rollout_second_order(&mut self, a: &mut [f64]) -> bool {
+    /// Fills `self.second` with minus the second derivatives of the rollout weighted by the
+    /// adjoint of the positions (to be subtracted from the Hessian, like `self.curvature`):
+    /// `−Σ_t ∇²_u [h ν_tᵀ R(θ_t) c_t]` with `c_t = (J⁺ v_t)_xy` (`v_t` the wheel speeds that move
+    /// step `t`) and `ν_t = Σ_{s ≥ t} (2 W_s e_s − Σ_j λ_j n_j)_xy` (the penalty terms' part only
+    /// `with_penalties`). `θ_t` and `v_t` are affine in `u` (sign pattern held), so with
+    /// `a = ∂θ_t/∂u`, `w = h (∂c_t/∂u)ᵀ R'(θ_t)ᵀ ν_t` each step adds
+    /// `−h (ν_tᵀ R c_t) a aᵀ + a wᵀ + w aᵀ` to the Hessian. Returns whether it is non-zero.
+    fn rollout_second_order(&mut self, with_penalties: bool, convex: bool) -> bool {
         let n = self.problem.horizon();
         let nu = 4 * n;
+        self.second.fill(0.0);
+        if n > MAX_HORIZON {
+            return false;
+        }
         let (q, _, _, _, _, _, w_t) = self.problem.weights();
         let h = self.problem.model().params().sample_time;
         let semi = self.problem.integrator() == Integrator::SemiImplicitEuler;
@@ -1062,14 +1098,17 @@ impl SqpController {
             for k in 0..2 {
                 acc[k] += 2.0 * (q[k] * scale).max(0.0).sqrt() * self.residual[3 * s + k];
             }
-            for term in self.terms.iter().filter(|t| t.step == s) {
-                let lambda = self.lambda.get(term.key).copied().unwrap_or(0.0);
-                if lambda.is_finite() {
-                    acc -= term.normal * lambda;
+            if with_penalties {
+                for term in self.terms.iter().filter(|t| t.step == s) {
+                    let lambda = self.lambda.get(term.key).copied().unwrap_or(0.0);
+                    if lambda.is_finite() {
+                        acc -= term.normal * lambda;
+                    }
                 }
             }
             adjoint[s] = acc;
         }
+        let mut a = [0.0; 4 * MAX_HORIZON];
         let mut w = [0.0; 4 * MAX_HORIZON];
         let mut any = false;
         // θ_0 is fixed, so step 0 contributes nothing.
@@ -1100,8 +1139,7 @@ impl SqpController {
                     w[4 * tau + c] = (0..4).map(|k| jr[k] * g[(3 + k, c)]).sum::<f64>();
                 }
             }
-            let wl = 4 * v_len;
-            let al = 4 * t;
+            let (wl, al) = (4 * v_len, 4 * t);
             for tau in 0..t {
                 let g = &self.sens[(t - 1) * n + tau];
                 for c in 0..4 {
@@ -1109,35 +1147,118 @@ impl SqpController {
                 }
             }
             let len = wl.max(al).min(nu);
+            a[al..len].fill(0.0);
+            w[wl..len].fill(0.0);
+            if convex {
+                self.subtract_convex_part(-h * nrc, &a[..len], &w[..len]);
+                continue;
+            }
             for j in 0..len {
-                let aj = if j < al { a[j] } else { 0.0 };
-                let wj = if j < wl { w[j] } else { 0.0 };
                 for i in 0..len {
-                    let ai = if i < al { a[i] } else { 0.0 };
-                    let wi = if i < wl { w[i] } else { 0.0 };
-                    self.curvature[(i, j)] -= -h * nrc * ai * aj + ai * wj + wi * aj;
+                    self.second[(i, j)] -= -h * nrc * a[i] * a[j] + a[i] * w[j] + w[i] * a[j];
                 }
             }
         }
         any
     }
 
-    /// Subtracts the curvature term ([`Self::curvature_term`]) from the Hessian, halved while
-    /// the Hessian would not be positive definite and dropped after three halvings, so that
-    /// every QP stays strictly convex.
+    /// Subtracts from `self.second` the positive semidefinite part of `c a aᵀ + a wᵀ + w aᵀ`
+    /// (its eigen-decomposition in `span{a, w}`, negative eigenvalues dropped).
+    fn subtract_convex_part(&mut self, c: f64, a: &[f64], w: &[f64]) {
+        let na = a.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if !(na > 0.0 && na.is_finite()) {
+            return;
+        }
+        // Orthonormal basis e1 = a/|a|, e2 ⟂ e1 in span{a, w}; w = α e1 + β e2.
+        let alpha = a.iter().zip(w).map(|(x, y)| x * y).sum::<f64>() / na;
+        let mut e2 = [0.0; 4 * MAX_HORIZON];
+        for i in 0..a.len() {
+            e2[i] = w[i] - alpha * a[i] / na;
+        }
+        let beta = e2[..a.len()].iter().map(|v| v * v).sum::<f64>().sqrt();
+        // The form in the basis: [[c|a|² + 2|a|α, |a|β], [|a|β, 0]].
+        let (m11, m12) = (c * na * na + 2.0 * na * alpha, na * beta);
+        let (mean, dev) = (0.5 * m11, (0.25 * m11 * m11 + m12 * m12).sqrt());
+        let lambda = mean + dev; // the larger eigenvalue; the other is mean − dev ≤ 0 when β ≠ 0
+        let lambda_low = mean - dev;
+        for (value, first) in [(lambda, true), (lambda_low, false)] {
+            if !(value > 0.0 && value.is_finite()) {
+                continue;
+            }
+            // Eigenvector (v1, v2) of [[m11, m12], [m12, 0]] for `value`.
+            let (v1, v2) = if m12.abs() > 1e-300 {
+                (value, m12)
+            } else if first == (m11 >= 0.0) {
+                (1.0, 0.0)
+            } else {
+                (0.0, 1.0)
+            };
+            let norm = (v1 * v1 + v2 * v2).sqrt();
+            let (v1, v2) = (v1 / norm, v2 / norm);
+            let len = a.len();
+            let mut y = [0.0; 4 * MAX_HORIZON];
+            for i in 0..len {
+                let b2 = if beta > 0.0 { e2[i] / beta } else { 0.0 };
+                y[i] = v1 * a[i] / na + v2 * b2;
+            }
+            for j in 0..len {
+                for i in 0..len {
+                    self.second[(i, j)] -= value * y[i] * y[j];
+                }
+            }
+        }
+    }
+
+    /// Whether `H − C` is positive definite for `C = Σ_i factors[i]·{curvature, second}[i]`; if
+    /// so it becomes the Hessian.
+    fn try_hessian(&mut self, penalty: f64, second: f64) -> bool {
+        self.scratch.copy_from(&self.hessian);
+        for ((h, c), s) in self
+            .scratch
+            .iter_mut()
+            .zip(self.curvature.iter())
+            .zip(self.second.iter())
+        {
+            *h -= penalty * c + second * s;
+        }
+        if positive_definite(&self.scratch, &mut self.chol) {
+            std::mem::swap(&mut self.hessian, &mut self.scratch);
+            return true;
+        }
+        false
+    }
+
+    /// Adds the curvature terms to the Gauss–Newton Hessian, keeping it positive definite (a
+    /// Cholesky test), the most complete first: the rollout's second derivatives with the
+    /// penalty terms' curvature, then without it ([`Self::set_second_order`]); then the penalty
+    /// curvature alone, halved up to three times ([`Self::set_penalty_curvature`]); else none.
+    /// So every QP stays strictly convex.
     fn add_curvature(&mut self) {
-        if !self.curvature_term() {
+        let penalty = self.penalty_curvature && self.penalty_curvature_term();
+        if !penalty {
+            self.curvature.fill(0.0);
+        }
+        if self.second_order {
+            let pen_weight = if penalty { 1.0 } else { 0.0 };
+            if self.rollout_second_order(true, false) && self.try_hessian(pen_weight, 1.0) {
+                return;
+            }
+            if self.try_hessian(0.0, 1.0) {
+                return;
+            }
+            if self.rollout_second_order(true, true) && self.try_hessian(pen_weight, 1.0) {
+                return;
+            }
+            if self.try_hessian(0.0, 1.0) {
+                return;
+            }
+        }
+        if !penalty {
             return;
         }
         let mut factor = 1.0;
         for _ in 0..4 {
-            // scratch ← H − factor·C, tested in place of the Hessian.
-            self.scratch.copy_from(&self.hessian);
-            for (h, c) in self.scratch.iter_mut().zip(self.curvature.iter()) {
-                *h -= factor * c;
-            }
-            if positive_definite(&self.scratch, &mut self.chol) {
-                std::mem::swap(&mut self.hessian, &mut self.scratch);
+            if self.try_hessian(factor, 0.0) {
                 return;
             }
             factor *= 0.5;
@@ -1298,9 +1419,18 @@ impl Controller for SqpController {
         starts[1] =
             (self.settings.multi_start && self.has_previous && !warm).then_some(Start::Shifted);
         starts[2] = self.settings.multi_start.then_some(Start::Zero);
+        if self.settings.multi_start && self.has_previous && !warm {
+            // The shifted previous solution first: if its plan is unwound, the random start is
+            // skipped (see the module docs, "Multi-start").
+            starts.swap(0, 1);
+        }
         let mut best: Option<(f64, Outcome)> = None;
         let mut iterations = 0;
+        let mut skip_random = false;
         for start in starts.into_iter().flatten() {
+            if skip_random && start == Start::Random {
+                continue;
+            }
             match start {
                 Start::Shifted => self.u.copy_from_slice(&self.fallback),
                 Start::Zero => self.u.fill(0.0_f64.clamp(self.lower, self.upper)),
@@ -1322,6 +1452,9 @@ impl Controller for SqpController {
             if best.is_none_or(|(c, _)| cost < c) {
                 best = Some((cost, outcome));
                 self.best.copy_from_slice(&self.u);
+            }
+            if start == Start::Shifted && self.unwound() {
+                skip_random = true;
             }
         }
         let status = match best {
@@ -1454,17 +1587,12 @@ mod tests {
                 *u = 1.5 * ((i as f64) * 0.7).sin();
             }
             let u0 = sqp.u.clone();
+            sqp.set_penalty_curvature(false);
+            sqp.set_second_order(false);
             let _ = sqp.linearize();
-            let hessian_gn = {
-                sqp.set_penalty_curvature(false);
-                sqp.set_second_order(false);
-                let _ = sqp.linearize();
-                sqp.hessian.clone()
-            };
-            sqp.set_second_order(true);
-            let _ = sqp.linearize();
-            assert!(sqp.curvature_term());
-            let exact = &hessian_gn - &sqp.curvature;
+            let hessian_gn = sqp.hessian.clone();
+            assert!(sqp.rollout_second_order(false, false));
+            let exact = &hessian_gn - &sqp.second;
             let f = |u: &[f64]| sqp.problem.cost(u);
             let h = 1e-3;
             let mut fd = DMatrix::zeros(nu, nu);
@@ -1488,6 +1616,61 @@ mod tests {
             assert!(err_exact < 1e-5, "{integrator:?}: exact {err_exact:e}");
             assert!(err_gn > 1e2 * err_exact, "{integrator:?}: GN {err_gn:e}");
         }
+    }
+
+    /// The winding test behind skipping the random start: a plan that holds the desired
+    /// heading up to a whole turn is unwound; one that turns by more than π/2 away from it
+    /// over the horizon is not.
+    #[test]
+    fn unwound_plans_hold_the_desired_heading_up_to_whole_turns() {
+        use crate::{Controller, DmpcSettings, Observation, Plan, Reference};
+        use mwmr_model::{Pose, RobotModel, RobotParams, State, WheelSpeeds};
+        let model = RobotModel::new(RobotParams::default()).expect("paper parameters");
+        let mut sqp = super::SqpController::new(
+            1,
+            model,
+            &DmpcSettings::default(),
+            &super::SqpSettings::default(),
+            3,
+        )
+        .expect("valid settings");
+        let heading = 0.3;
+        let reference = Reference::Line {
+            start: [0.0, 0.0],
+            velocity: [0.0, 0.0],
+            heading,
+        };
+        let mut check = |state: State| {
+            let obs = Observation {
+                id: 1,
+                step: 0,
+                time: 0.0,
+                state: &state,
+                offset: [0.0, 0.0],
+                reference: Some(&reference),
+                inbox: &[],
+                obstacles: &[],
+            };
+            sqp.solve(&obs, &mut Plan::default()); // sets the problem
+            sqp.u.fill(0.0);
+            let unwound = sqp.unwound();
+            let n = sqp.problem.horizon();
+            let turn = sqp.states[n].pose.z - sqp.states[0].pose.z;
+            (unwound, turn)
+        };
+        // At rest, one whole turn ahead of the reference: unwound.
+        let (unwound, turn) = check(State {
+            pose: Pose::new(0.0, 0.0, heading + std::f64::consts::TAU),
+            wheel_speeds: WheelSpeeds::zeros(),
+        });
+        assert!(unwound && turn.abs() < 0.1, "turn {turn}");
+        // Spinning: the coasting plan turns by more than π/2 over the horizon.
+        let (unwound, turn) = check(State {
+            pose: Pose::new(0.0, 0.0, heading),
+            wheel_speeds: WheelSpeeds::new(-300.0, 300.0, -300.0, 300.0),
+        });
+        assert!(turn.abs() > std::f64::consts::FRAC_PI_2, "turn {turn}");
+        assert!(!unwound);
     }
 
     #[test]
