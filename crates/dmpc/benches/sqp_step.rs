@@ -1,6 +1,9 @@
 //! One SQP-DMPC agent-step with the paper's settings (N_p = 7, three neighbours' messages, two
-//! obstacles), cold (random initial guess, the paper's) and warm (from the shifted previous
-//! solution), beside a PSO solve (50 × 5) of the same problem.
+//! obstacles): one descent cold (random initial guess, the paper's) and one warm (from the
+//! shifted previous solution), both with `multi_start = false`; the default multi-start solve
+//! (shifted, zero and — when the shifted plan is wound — random starts); beside a PSO solve
+//! (50 × 5) of the same problem. Each line re-solves the same observation, so the warm and the
+//! default lines start from the controller's own previous solution shifted by one step.
 //!
 //! `cargo bench -p mwmr-dmpc --bench sqp_step`
 
@@ -23,21 +26,31 @@ fn bench(c: &mut Criterion) {
     let obs = case.observation();
     let mut plan = Plan::default();
 
-    let mut cold =
-        SqpController::new(case.id, model.clone(), &dmpc, &SqpSettings::default(), 1).expect("ok");
+    let single = SqpSettings {
+        multi_start: false,
+        ..SqpSettings::default()
+    };
+    let mut cold = SqpController::new(case.id, model.clone(), &dmpc, &single, 1).expect("ok");
     c.bench_function("sqp_agent_step_cold", |b| {
         b.iter(|| black_box(cold.solve(black_box(&obs), &mut plan)))
     });
 
     let warm_settings = SqpSettings {
         warm_start: true,
-        ..SqpSettings::default()
+        ..single.clone()
     };
     let mut warm =
         SqpController::new(case.id, model.clone(), &dmpc, &warm_settings, 1).expect("ok");
     warm.solve(&obs, &mut plan);
     c.bench_function("sqp_agent_step_warm", |b| {
         b.iter(|| black_box(warm.solve(black_box(&obs), &mut plan)))
+    });
+
+    let mut multi =
+        SqpController::new(case.id, model.clone(), &dmpc, &SqpSettings::default(), 1).expect("ok");
+    multi.solve(&obs, &mut plan);
+    c.bench_function("sqp_agent_step_default", |b| {
+        b.iter(|| black_box(multi.solve(black_box(&obs), &mut plan)))
     });
 
     let mut problem = Problem::new(model.clone(), &dmpc).expect("ok");

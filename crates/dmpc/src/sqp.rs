@@ -53,14 +53,25 @@
 //!   beside a circle, 0 beside a rectangle's edge), halved until `H` stays positive definite
 //!   (a Cholesky test) and dropped after three halvings. It changes the path, not the optimum
 //!   ([`SqpController::set_penalty_curvature`] turns it off).
+//! * **Rollout curvature** (optional, [`SqpController::set_second_order`], off by default): the
+//!   positions are the only nonlinear part of the rollout in the torques (heading and wheel
+//!   speeds are affine with the sign pattern held), `p(k+s+1) = p(k) + Σ_{t≤s} h R(θ_t) c_t` with
+//!   `c_t = (J⁺ v_t)_xy`; so the exact Hessian adds `Σ_t ∇²_u [h ν_tᵀ R(θ_t) c_t]`, `ν_t` the
+//!   positions' adjoint (`2 W e` of the later steps minus `λ_j n_j` of their penalty terms). It is
+//!   used if the Hessian stays positive definite, else its positive part step by step. On the
+//!   recorded problems it is indefinite in the slow tails, and its positive part changes basins
+//!   (docs/benchmarks.md), so it is off.
 //! * **Line search**: backtracking Armijo on the true cost (26) as merit function,
 //!   `J(u + αδ) ≤ J(u) − σ α Δm`, `Δm = m(0) − m(δ) ≥ 0` the decrease the QP model predicts
 //!   (the model's value at `δ = 0` is `J(u)` exactly), halving `α` at most
 //!   [`SqpSettings::max_backtracks`] times.
 //! * **Termination**: [`SolveStatus::Converged`] when the predicted decrease `Δm`, the accepted
 //!   relative decrease, or the step `‖αδ‖∞` fall below [`SqpSettings::tolerance`] (relative to
-//!   `max(1, J)` and `max(1, ‖u‖∞)`); [`SolveStatus::MaxIterations`] after `I_max` iterations or
-//!   when a later QP or line search fails after progress was made.
+//!   `max(1, J)` and `max(1, ‖u‖∞)`), or when two full steps (`α = 1`) in a row have predicted
+//!   decreases contracting at `ρ = Δm_k/Δm_{k−1} < 1` with `ρ Δm_k` below that tolerance (the
+//!   next QP would predict about that and stop without a step, so its QP is saved);
+//!   [`SolveStatus::MaxIterations`] after `I_max` iterations or when a later QP or line search
+//!   fails after progress was made.
 //! * **Fallback**: if the data are not finite, or the first iteration's QP fails (clarabel status
 //!   other than `Solved`/`AlmostSolved`, a panic inside it, or non-finite QP data) or its line
 //!   search finds no decrease, the plan is the previous solution shifted by one step (24) — zero
@@ -103,7 +114,8 @@
 //!
 //! ## QP solver settings
 //! clarabel with gap and feasibility tolerances 10⁻⁷ (its default 10⁻⁸ costs about one more
-//! interior-point iteration per QP), **no iterative refinement** and **no equilibration**, QDLDL.
+//! interior-point iteration per QP), **no iterative refinement** and **no equilibration**, QDLDL,
+//! `max_step_fraction` 0.999 (its default 0.99 costs 0.6 more interior-point iterations per QP).
 //! Profiling showed iterative refinement (extra triangular solves and KKT products on every
 //! solve) taking half of each interior-point iteration; with a regularised, quasi-definite KKT
 //! matrix of ~100 rows the unrefined solve is accurate enough, and the status is still read (a
