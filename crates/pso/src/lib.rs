@@ -25,9 +25,8 @@
 //! - **`Gbest` update**: Algorithm 2's in-loop update ([`GbestUpdate::Sequential`]) or once per
 //!   round ([`GbestUpdate::Synchronous`], which can evaluate in parallel).
 //! - **Non-finite costs** (NaN, ±∞) are read as `+∞` ([`objective::sanitize`]).
-//! - **Randomness**: one stream per particle (eight Xoshiro128++ lanes stepped together), seeded
-//!   from `(seed, particle)`, so results are bit-identical for any thread count (see
-//!   `src/rng.rs`).
+//! - **Randomness**: one Xoshiro256++ stream per particle, seeded from `(seed, particle)`, so
+//!   results are bit-identical for any thread count (see `src/rng.rs`).
 //!
 //! The [`Pso`] workspace is allocated once and reused; a solve allocates nothing.
 //!
@@ -47,7 +46,7 @@
 //!
 //! References: J. Kennedy, R. Eberhart, "Particle swarm optimization", ICNN 1995;
 //! Y. Shi, R. Eberhart, "A modified particle swarm optimizer", ICEC 1998 (inertia weight);
-//! D. Blackman, S. Vigna, "Scrambled linear pseudorandom number generators", 2021 (Xoshiro128++).
+//! D. Blackman, S. Vigna, "Scrambled linear pseudorandom number generators", 2021 (Xoshiro256++).
 
 #![warn(missing_docs)]
 

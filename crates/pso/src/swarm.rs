@@ -5,13 +5,15 @@
 //! scalars each. All of it, the per-particle random streams and the [`Solution`] are allocated
 //! in [`Pso::new`] and reused by every solve; a solve allocates nothing.
 
+use std::ops::Range;
+
+use rand::Rng;
 use rayon::prelude::*;
 
 use crate::objective::sanitize;
 use crate::options::{GbestUpdate, PsoOptions, RandomCoefficients};
 use crate::rng::{Stream, particle_stream, split_uniforms, uniform_pair};
 use crate::{BatchObjective, Objective, PsoError};
-use rand::Rng;
 
 /// Why a solve stopped.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -127,22 +129,12 @@ fn move_particle(
     stream: &mut Stream,
 ) {
     let n = x.len();
-    let mut start = 0;
     match k.random {
-        RandomCoefficients::PerDimension => {
-            let mut draws = [0u64; BLOCK];
-            while start < n {
-                let end = (start + BLOCK).min(n);
-                let draws = &mut draws[..end - start];
-                for d in draws.iter_mut() {
-                    *d = stream.next_u64();
-                }
-                move_block(x, v, pbest, gbest, bounds, k, start..end, |j| {
-                    split_uniforms(draws[j])
-                });
-                start = end;
-            }
-        }
+        RandomCoefficients::PerDimension => draw_blocks(n, stream, |range, draws| {
+            move_block(x, v, pbest, gbest, bounds, k, range, |j| {
+                split_uniforms(draws[j])
+            });
+        }),
         RandomCoefficients::PerParticle => {
             let (r1, r2) = uniform_pair(stream);
             move_block(x, v, pbest, gbest, bounds, k, 0..n, |_| (r1, r2));
@@ -161,7 +153,7 @@ fn move_block(
     gbest: &[f64],
     bounds: &Bounds,
     k: MoveCoefficients,
-    range: std::ops::Range<usize>,
+    range: Range<usize>,
     r: impl Fn(usize) -> (f64, f64),
 ) {
     let len = range.len();
@@ -187,33 +179,37 @@ fn move_block(
 
 /// Algorithm 2 line 2 for one particle: position uniform in the box, velocity uniform in
 /// `[−v_max, v_max]`, one draw per dimension.
-/// The draws of a block go to a stack buffer first (as in [`move_particle`]), so that the
-/// conversions and the arithmetic vectorise.
 #[inline]
 fn initial_draw(x: &mut [f64], v: &mut [f64], b: &Bounds, stream: &mut Stream) {
-    let n = x.len();
-    let mut draws = [0u64; BLOCK];
-    let mut start = 0;
-    while start < n {
-        let end = (start + BLOCK).min(n);
-        let draws = &mut draws[..end - start];
-        for d in draws.iter_mut() {
-            *d = stream.next_u64();
-        }
-        let boxes = b.lower[start..end]
+    draw_blocks(x.len(), stream, |range, draws| {
+        let boxes = b.lower[range.clone()]
             .iter()
-            .zip(&b.upper[start..end])
-            .zip(&b.vmax[start..end]);
-        let rows = x[start..end]
-            .iter_mut()
-            .zip(&mut v[start..end])
-            .zip(&*draws);
+            .zip(&b.upper[range.clone()])
+            .zip(&b.vmax[range.clone()]);
+        let rows = x[range.clone()].iter_mut().zip(&mut v[range]).zip(draws);
         for (((x, v), &d), ((&lo, &hi), &vm)) in rows.zip(boxes) {
             let (a, c) = split_uniforms(d);
             // The clamp: l + (u − l)·a can round up past u.
             *x = clamp(lo + (hi - lo) * a, lo, hi);
             *v = vm * (2.0 * c - 1.0);
         }
+    });
+}
+
+/// Visits dimensions `0..n` in blocks of at most [`BLOCK`], handing `f` each block's range and
+/// one fresh draw per dimension of it. The draws go to a stack buffer first, so that the
+/// block's arithmetic has no serial dependency on the generator and vectorises.
+#[inline(always)]
+fn draw_blocks(n: usize, stream: &mut Stream, mut f: impl FnMut(Range<usize>, &[u64])) {
+    let mut buffer = [0u64; BLOCK];
+    let mut start = 0;
+    while start < n {
+        let end = (start + BLOCK).min(n);
+        let draws = &mut buffer[..end - start];
+        for d in draws.iter_mut() {
+            *d = stream.next_u64();
+        }
+        f(start..end, draws);
         start = end;
     }
 }
