@@ -19,9 +19,8 @@
 
 use serde::{Deserialize, Serialize};
 
-use nalgebra::Vector3;
-
 use crate::dynamics::RobotModel;
+use crate::kinematics::rotate_by;
 use crate::state::{State, Torque};
 use crate::trig::sin_cos;
 
@@ -73,9 +72,7 @@ impl RobotModel {
             Integrator::ExplicitEuler => q_dot,
             Integrator::SemiImplicitEuler => &next,
         };
-        let v = self.jacobian_pinv() * moving;
-        let (s, c) = sin_cos(state.pose[2]);
-        let pose_dot = Vector3::new(c * v[0] - s * v[1], s * v[0] + c * v[1], v[2]);
+        let pose_dot = rotate_by(sin_cos(state.pose[2]), &(self.jacobian_pinv() * moving));
         State {
             pose: state.pose + pose_dot * h,
             wheel_speeds: next,

@@ -38,7 +38,12 @@ pub fn rotation_derivative(theta: f64) -> Matrix3<f64> {
 /// `T(θ) v` without forming the matrix (the same arithmetic as `rotation(theta) * v`).
 #[inline]
 pub(crate) fn rotate(theta: f64, v: &Vector3<f64>) -> Vector3<f64> {
-    let (s, c) = theta.sin_cos();
+    rotate_by(theta.sin_cos(), v)
+}
+
+/// `T(θ) v` from `(sin θ, cos θ)`.
+#[inline]
+pub(crate) fn rotate_by((s, c): (f64, f64), v: &Vector3<f64>) -> Vector3<f64> {
     Vector3::new(c * v[0] - s * v[1], s * v[0] + c * v[1], v[2])
 }
 
