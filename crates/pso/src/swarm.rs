@@ -40,27 +40,46 @@ pub struct Solution {
     pub status: Status,
 }
 
-/// Box bounds and the per-dimension velocity limit derived from them.
+/// Box bounds and the per-dimension velocity limits derived from them (`vmin = −vmax` and the
+/// widths are stored, not recomputed in every move and draw).
 #[derive(Debug)]
 struct Bounds {
     lower: Vec<f64>,
     upper: Vec<f64>,
+    /// `upper − lower`.
+    width: Vec<f64>,
     vmax: Vec<f64>,
+    vmin: Vec<f64>,
 }
 
 impl Bounds {
     fn new(lower: &[f64], upper: &[f64], velocity_limit: f64) -> Result<Self, PsoError> {
         check_bounds(lower, upper)?;
-        let vmax = lower
-            .iter()
-            .zip(upper)
-            .map(|(l, u)| velocity_limit * (u - l))
-            .collect();
-        Ok(Self {
+        let n = lower.len();
+        let mut b = Self {
             lower: lower.to_vec(),
             upper: upper.to_vec(),
-            vmax,
-        })
+            width: vec![0.0; n],
+            vmax: vec![0.0; n],
+            vmin: vec![0.0; n],
+        };
+        b.derive(velocity_limit);
+        Ok(b)
+    }
+
+    /// Recomputes the widths and velocity limits from `lower`, `upper` and the option.
+    fn derive(&mut self, velocity_limit: f64) {
+        let dims = self.lower.iter().zip(&self.upper);
+        let derived = self
+            .width
+            .iter_mut()
+            .zip(&mut self.vmax)
+            .zip(&mut self.vmin);
+        for ((l, u), ((w, vmax), vmin)) in dims.zip(derived) {
+            *w = u - l;
+            *vmax = velocity_limit * *w;
+            *vmin = -*vmax;
+        }
     }
 }
 
@@ -160,18 +179,19 @@ fn move_block(
     let x = &mut x[range.clone()];
     let v = &mut v[range.clone()];
     let (p, g) = (&pbest[range.clone()], &gbest[range.clone()]);
-    let (lo, hi, vm) = (
+    let (lo, hi, vmin, vmax) = (
         &bounds.lower[range.clone()],
         &bounds.upper[range.clone()],
+        &bounds.vmin[range.clone()],
         &bounds.vmax[range],
     );
     let (x, v, p, g) = (&mut x[..len], &mut v[..len], &p[..len], &g[..len]);
-    let (lo, hi, vm) = (&lo[..len], &hi[..len], &vm[..len]);
+    let (lo, hi, vmin, vmax) = (&lo[..len], &hi[..len], &vmin[..len], &vmax[..len]);
     for j in 0..len {
         let (r1, r2) = r(j);
         let xj = x[j];
         let vj = k.w * v[j] + k.c1 * r1 * (p[j] - xj) + k.c2 * r2 * (g[j] - xj);
-        let vj = clamp(vj, -vm[j], vm[j]);
+        let vj = clamp(vj, vmin[j], vmax[j]);
         v[j] = vj;
         x[j] = clamp(xj + vj, lo[j], hi[j]);
     }
@@ -182,16 +202,17 @@ fn move_block(
 #[inline]
 fn initial_draw(x: &mut [f64], v: &mut [f64], b: &Bounds, stream: &mut Stream) {
     draw_blocks(x.len(), stream, |range, draws| {
-        let boxes = b.lower[range.clone()]
-            .iter()
-            .zip(&b.upper[range.clone()])
-            .zip(&b.vmax[range.clone()]);
-        let rows = x[range.clone()].iter_mut().zip(&mut v[range]).zip(draws);
-        for (((x, v), &d), ((&lo, &hi), &vm)) in rows.zip(boxes) {
-            let (a, c) = split_uniforms(d);
+        let len = draws.len();
+        let (x, v) = (&mut x[range.clone()], &mut v[range.clone()]);
+        let (lo, hi) = (&b.lower[range.clone()], &b.upper[range.clone()]);
+        let (width, vm) = (&b.width[range.clone()], &b.vmax[range]);
+        let (x, v, lo, hi) = (&mut x[..len], &mut v[..len], &lo[..len], &hi[..len]);
+        let (width, vm) = (&width[..len], &vm[..len]);
+        for j in 0..len {
+            let (a, c) = split_uniforms(draws[j]);
             // The clamp: l + (u − l)·a can round up past u.
-            *x = clamp(lo + (hi - lo) * a, lo, hi);
-            *v = vm * (2.0 * c - 1.0);
+            x[j] = clamp(lo[j] + width[j] * a, lo[j], hi[j]);
+            v[j] = vm[j] * (2.0 * c - 1.0);
         }
     });
 }
@@ -232,6 +253,74 @@ fn update_pbest(x: &[f64], cost: f64, pbest: &mut [f64], pbest_cost: &mut f64, f
         pbest.copy_from_slice(x);
         *pbest_cost = cost;
     }
+}
+
+/// Where a solve starts: its seed and the caller's warm starts (already checked).
+#[derive(Clone, Copy)]
+struct Start<'a> {
+    seed: u64,
+    warm_starts: &'a [&'a [f64]],
+}
+
+/// Algorithm 2 line 2 for particle `i`: seeds its stream; places warm start `i` (clamped into
+/// the box, zero velocity) if there is one, else draws the position uniformly in the box and
+/// the velocity in `[−v_max, v_max]`.
+#[inline]
+fn start_particle(
+    i: usize,
+    x: &mut [f64],
+    v: &mut [f64],
+    stream: &mut Stream,
+    b: &Bounds,
+    start: Start<'_>,
+) {
+    *stream = particle_stream(start.seed, i);
+    if let Some(w) = start.warm_starts.get(i) {
+        for (j, x) in x.iter_mut().enumerate() {
+            *x = w[j].max(b.lower[j]).min(b.upper[j]);
+        }
+        v.fill(0.0);
+    } else {
+        initial_draw(x, v, b, stream);
+    }
+}
+
+/// What a particle does before its evaluation in a round.
+#[derive(Clone, Copy)]
+enum Prelude<'a> {
+    /// Round 1: start ([`start_particle`]).
+    Start(Start<'a>),
+    /// Later rounds: move towards the previous round's `Gbest`.
+    Move(MoveCoefficients),
+}
+
+/// One particle's share of a synchronous round: start or move, evaluate, update `Pbest_i`.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn particle_round<O: Objective + ?Sized>(
+    i: usize,
+    x: &mut [f64],
+    v: &mut [f64],
+    pbest: &mut [f64],
+    pbest_cost: &mut f64,
+    stream: &mut Stream,
+    prelude: Prelude<'_>,
+    gbest: &[f64],
+    bounds: &Bounds,
+    objective: &O,
+) {
+    let first = match prelude {
+        Prelude::Start(start) => {
+            start_particle(i, x, v, stream, bounds, start);
+            true
+        }
+        Prelude::Move(k) => {
+            move_particle(x, v, pbest, gbest, bounds, k, stream);
+            false
+        }
+    };
+    let c = sanitize(objective.cost(x));
+    update_pbest(x, c, pbest, pbest_cost, first);
 }
 
 /// The swarm's workspace: allocated once in [`new`](Self::new), reused by every solve; no
@@ -342,9 +431,7 @@ impl Pso {
         let b = &mut self.bounds;
         b.lower.copy_from_slice(lower);
         b.upper.copy_from_slice(upper);
-        for ((vm, l), u) in b.vmax.iter_mut().zip(lower).zip(upper) {
-            *vm = self.options.velocity_limit * (u - l);
-        }
+        b.derive(self.options.velocity_limit);
         Ok(())
     }
 
@@ -363,15 +450,7 @@ impl Pso {
         self.streams.resize_with(n, || particle_stream(0, 0));
         let h = &mut self.solution.history;
         h.reserve(options.iterations.saturating_sub(h.len()));
-        for ((vm, l), u) in self
-            .bounds
-            .vmax
-            .iter_mut()
-            .zip(&self.bounds.lower)
-            .zip(&self.bounds.upper)
-        {
-            *vm = options.velocity_limit * (u - l);
-        }
+        self.bounds.derive(options.velocity_limit);
         self.options = options;
         Ok(())
     }
@@ -404,13 +483,23 @@ impl Pso {
         warm_starts: &[&[f64]],
         seed: u64,
     ) -> Result<&Solution, PsoError> {
-        self.initialise(warm_starts, seed)?;
+        self.initialise(warm_starts)?;
+        let start = Start { seed, warm_starts };
         match (self.options.gbest_update, self.options.parallel) {
-            (GbestUpdate::Synchronous, true) => self.run_synchronous_parallel(objective),
+            // All rounds inside one job on the pool: each round's fork then starts from a worker
+            // thread, instead of a caller outside the pool waking a worker and sleeping on a
+            // latch every round (a few µs each, more than a 50-particle round of a fast objective).
+            (GbestUpdate::Synchronous, true) => {
+                rayon::scope(|_| self.run_parallel(objective, start));
+            }
             (GbestUpdate::Synchronous, false) => {
+                self.start_all(start);
                 self.run_synchronous(&mut PointEval(objective));
             }
-            (GbestUpdate::Sequential, _) => self.run_sequential(&mut PointEval(objective)),
+            (GbestUpdate::Sequential, _) => {
+                self.start_all(start);
+                self.run_sequential(&mut PointEval(objective));
+            }
         }
         Ok(self.finish())
     }
@@ -427,7 +516,8 @@ impl Pso {
         warm_starts: &[&[f64]],
         seed: u64,
     ) -> Result<&Solution, PsoError> {
-        self.initialise(warm_starts, seed)?;
+        self.initialise(warm_starts)?;
+        self.start_all(Start { seed, warm_starts });
         let mut eval = BatchEval(objective);
         match self.options.gbest_update {
             GbestUpdate::Synchronous => self.run_synchronous(&mut eval),
@@ -436,9 +526,9 @@ impl Pso {
         Ok(self.finish())
     }
 
-    /// Algorithm 2 line 2: seeds the streams, draws positions in the box and velocities in
-    /// `[−v_max, v_max]`, places the warm starts. Checks the warm starts before touching state.
-    fn initialise(&mut self, warm_starts: &[&[f64]], seed: u64) -> Result<(), PsoError> {
+    /// Checks the warm starts before touching state, then resets `Gbest` and the history. The
+    /// particles themselves start in their first round ([`start_particle`]).
+    fn initialise(&mut self, warm_starts: &[&[f64]]) -> Result<(), PsoError> {
         let (n, d) = (self.options.particles, self.dim);
         if warm_starts.len() > n {
             return Err(PsoError::TooManyWarmStarts {
@@ -458,22 +548,18 @@ impl Pso {
                 return Err(PsoError::WarmStartNaN { index, component });
             }
         }
-        let b = &self.bounds;
-        let rows = self.x.chunks_exact_mut(d).zip(self.v.chunks_exact_mut(d));
-        for (i, ((x, v), stream)) in rows.zip(&mut self.streams).enumerate() {
-            *stream = particle_stream(seed, i);
-            if let Some(w) = warm_starts.get(i) {
-                for j in 0..d {
-                    x[j] = w[j].max(b.lower[j]).min(b.upper[j]);
-                }
-                v.fill(0.0);
-            } else {
-                initial_draw(x, v, b, stream);
-            }
-        }
         self.gbest_cost = f64::INFINITY;
         self.solution.history.clear();
         Ok(())
+    }
+
+    /// Algorithm 2 line 2 for every particle at once (the paths that evaluate whole rounds).
+    fn start_all(&mut self, start: Start<'_>) {
+        let (d, b) = (self.dim, &self.bounds);
+        let rows = self.x.chunks_exact_mut(d).zip(self.v.chunks_exact_mut(d));
+        for (i, ((x, v), stream)) in rows.zip(&mut self.streams).enumerate() {
+            start_particle(i, x, v, stream, b, start);
+        }
     }
 
     /// Algorithm 2 line 10 / 19 for a whole round: `Gbest` from the personal bests (the lowest
@@ -540,14 +626,26 @@ impl Pso {
         }
     }
 
-    /// The same rounds as [`run_synchronous`](Self::run_synchronous), with each particle's move,
-    /// evaluation and personal-best update fused into one task on rayon's current pool. Every
-    /// task touches only its own rows and stream, and reads the `Gbest` of the previous round,
-    /// so the result is bit-identical to the serial path.
-    fn run_synchronous_parallel<O: Objective + ?Sized>(&mut self, objective: &O) {
+    /// The rounds of [`run_synchronous`](Self::run_synchronous) with each particle's start or
+    /// move, evaluation and personal-best update fused into one task on rayon's current pool
+    /// ([`particle_round`]). Every task touches only its own rows and stream and reads the
+    /// previous round's `Gbest`, so the result is bit-identical to the serial path.
+    ///
+    /// (The serial path does not fuse: moving everyone, then evaluating everyone, was measured
+    /// faster — back-to-back evaluations of a latency-bound objective overlap in the processor,
+    /// and a move between them breaks that overlap.)
+    fn run_parallel<O: Objective + ?Sized>(&mut self, objective: &O, start: Start<'_>) {
         let d = self.dim;
+        let min_len = self
+            .options
+            .particles
+            .div_ceil(4 * rayon::current_num_threads());
         for nc in 1..=self.options.iterations {
-            let k = (nc > 1).then(|| self.coefficients(nc - 1));
+            let prelude = if nc == 1 {
+                Prelude::Start(start)
+            } else {
+                Prelude::Move(self.coefficients(nc - 1))
+            };
             let (gbest, bounds) = (&self.gbest, &self.bounds);
             (
                 self.x.par_chunks_exact_mut(d),
@@ -557,12 +655,10 @@ impl Pso {
                 self.streams.par_iter_mut(),
             )
                 .into_par_iter()
-                .for_each(|(x, v, p, pc, s)| {
-                    if let Some(k) = k {
-                        move_particle(x, v, p, gbest, bounds, k, s);
-                    }
-                    let c = sanitize(objective.cost(x));
-                    update_pbest(x, c, p, pc, nc == 1);
+                .enumerate()
+                .with_min_len(min_len)
+                .for_each(|(i, (x, v, p, pc, s))| {
+                    particle_round(i, x, v, p, pc, s, prelude, gbest, bounds, objective);
                 });
             self.update_gbest_from_all(nc == 1);
             self.solution.history.push(self.gbest_cost);

@@ -121,3 +121,34 @@ fn per_particle_coefficients_are_bit_identical_on_1_and_4_threads() {
     assert_eq!(serial, in_pool(4, opts(true), 9));
     assert_eq!(serial, in_pool(1, opts(true), 9));
 }
+
+/// Warm starts are placed by each particle in its first round (inside the pool job on the
+/// parallel path): the same bits serially and in parallel, on 1 and 4 threads, and the result is
+/// never worse than the best warm start.
+#[test]
+fn warm_starts_give_the_same_bits_serially_and_in_parallel() {
+    let a = [0.5; D];
+    let b: Vec<f64> = (0..D).map(|j| -1.0 + 0.05 * j as f64).collect();
+    let warm: [&[f64]; 2] = [&a, &b];
+    let run = |threads: usize, parallel: bool| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("pool");
+        pool.install(|| {
+            let options = PsoOptions {
+                iterations: 4,
+                ..options(parallel, GbestUpdate::Synchronous)
+            };
+            let mut pso = Pso::new(&[-5.12; D], &[5.12; D], options).expect("valid");
+            let s = pso.minimize(&rastrigin, &warm, 17).expect("solve");
+            let mut bits: Vec<u64> = s.best_position.iter().map(|v| v.to_bits()).collect();
+            bits.push(s.best_cost.to_bits());
+            (bits, s.best_cost)
+        })
+    };
+    let (serial, cost) = run(1, false);
+    assert_eq!(serial, run(1, true).0);
+    assert_eq!(serial, run(4, true).0);
+    assert!(cost <= rastrigin(&a).min(rastrigin(&b)));
+}
