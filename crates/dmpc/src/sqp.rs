@@ -64,7 +64,16 @@
 //! * **Line search**: backtracking Armijo on the true cost (26) as merit function,
 //!   `J(u + αδ) ≤ J(u) − σ α Δm`, `Δm = m(0) − m(δ) ≥ 0` the decrease the QP model predicts
 //!   (the model's value at `δ = 0` is `J(u)` exactly), halving `α` at most
-//!   [`SqpSettings::max_backtracks`] times.
+//!   [`SqpSettings::max_backtracks`] times. **Step damping**: when the full step is accepted
+//!   but overshoots — the parabola through `φ(0) = J(u)`, the model's slope `φ'(0)` and
+//!   `φ(1) = J(u + δ)` has its minimum at `β < 0.9` — the cost at `u + βδ` is evaluated too and
+//!   kept if lower (one more cost evaluation; [`SqpController::set_step_damping`] turns it off).
+//!   Where the Gauss–Newton model misses curvature (the heading's rotation of the positions) the
+//!   full steps otherwise overshoot along one direction and the iterates oscillate (each step
+//!   ≈ −0.57 × the previous one on the recorded problems: a linear tail of 5–7 QPs); the
+//!   parabola's minimum lands near the limit of that oscillation. On the 20 recorded problems,
+//!   SQP iterations from zero torques 131 → 115 at the same costs (a test checks this), warm
+//!   62.1 → 57.5 interior-point iterations per solve (docs/benchmarks.md).
 //! * **Termination**: [`SolveStatus::Converged`] when the predicted decrease `Δm`, the accepted
 //!   relative decrease, or the step `‖αδ‖∞` fall below [`SqpSettings::tolerance`] (relative to
 //!   `max(1, J)` and `max(1, ‖u‖∞)`), or when two full steps (`α = 1`) in a row have predicted
@@ -688,6 +697,9 @@ pub struct SqpController {
     /// Current iterate, trial point, previous solution (shifted at the next solve), fallback.
     u: Vec<f64>,
     trial: Vec<f64>,
+    /// The trial point at the parabola's minimum (see [`Self::set_step_damping`]).
+    damped: Vec<f64>,
+    step_damping: bool,
     previous: Vec<f64>,
     has_previous: bool,
     fallback: Vec<f64>,
@@ -753,6 +765,8 @@ impl SqpController {
             upper,
             u: vec![0.0; nu],
             trial: vec![0.0; nu],
+            damped: vec![0.0; nu],
+            step_damping: true,
             previous: vec![0.0; nu],
             has_previous: false,
             fallback: vec![0.0; nu],
@@ -785,6 +799,32 @@ impl SqpController {
             trace: Vec::with_capacity(sqp.max_iterations.min(1000)),
             best: vec![0.0; nu],
         })
+    }
+
+    /// Whether an accepted full step is also tried shortened to the minimum of the parabola
+    /// through the cost at 0 and 1 and the model's slope (see the module docs, "Line search").
+    /// Default on.
+    pub fn set_step_damping(&mut self, on: bool) {
+        self.step_damping = on;
+    }
+
+    /// The slope `dφ/dα` at `α = 0⁺` of the QP model along its step `δ` (in `qp_x`), for step
+    /// damping: `gᵀδ` plus, for each penalty term of the working set inside its radius,
+    /// `−K ∇dᵀδ` (a term exactly at its radius is left out: the parabola is only a proposal,
+    /// and the damped point is kept only if its true cost is lower).
+    fn model_slope(&self, m: usize) -> f64 {
+        let nu = self.problem.dim();
+        let delta = &self.qp_x[..nu];
+        let mut slope: f64 = self.gradient.iter().zip(delta).map(|(g, d)| g * d).sum();
+        for i in 0..m {
+            let term = &self.terms[i];
+            if term.distance < term.radius {
+                let row = &self.term_rows[i * nu..(i + 1) * nu];
+                let lin: f64 = row.iter().zip(delta).map(|(g, d)| g * d).sum();
+                slope -= term.gain * lin;
+            }
+        }
+        slope
     }
 
     /// The robot this controller drives.
@@ -1362,7 +1402,7 @@ impl SqpController {
                 }
                 alpha *= 0.5;
             }
-            let Some(ft) = found else {
+            let Some(mut ft) = found else {
                 let outcome = if it == 0 {
                     Outcome::Failed
                 } else {
@@ -1370,6 +1410,30 @@ impl SqpController {
                 };
                 return (outcome, it + 1);
             };
+            // Step damping: an accepted full step that overshoots the parabola through φ(0),
+            // φ'(0) (the model's slope) and φ(1) is also tried at the parabola's minimum β < 1,
+            // and kept if the true cost is lower there.
+            let mut damped = false;
+            if self.step_damping && alpha >= 1.0 {
+                let slope = self.model_slope(m);
+                let c = ft - f - slope;
+                if slope < 0.0 && c > 0.0 {
+                    let beta = -slope / (2.0 * c);
+                    if beta < 0.9 {
+                        for i in 0..nu {
+                            self.damped[i] =
+                                (self.u[i] + beta * self.qp_x[i]).clamp(self.lower, self.upper);
+                        }
+                        let fd = self.problem.cost(&self.damped);
+                        if fd.is_finite() && fd < ft {
+                            std::mem::swap(&mut self.trial, &mut self.damped);
+                            ft = fd;
+                            alpha = beta;
+                            damped = true;
+                        }
+                    }
+                }
+            }
             if let Some(last) = self.trace.last_mut() {
                 last.alpha = alpha;
             }
@@ -1383,7 +1447,9 @@ impl SqpController {
             // `ρ = Δm_k / Δm_{k−1} < 1`: the next QP would predict about `ρ Δm_k`; if that is
             // below the tolerance, the next iteration would stop without a step, so stop now
             // and save its QP.
-            if alpha >= 1.0 {
+            if alpha < 1.0 || damped {
+                last_full_pred = None;
+            } else {
                 if let Some(previous) = last_full_pred {
                     let rate = pred / previous;
                     if rate < 1.0 && rate * pred <= tol * f.abs().max(1.0) {
@@ -1391,8 +1457,6 @@ impl SqpController {
                     }
                 }
                 last_full_pred = Some(pred);
-            } else {
-                last_full_pred = None;
             }
         }
         (Outcome::MaxIterations, self.settings.max_iterations)
