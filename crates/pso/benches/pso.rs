@@ -55,16 +55,24 @@ fn objective_time<O: Objective + ?Sized>(objective: &O, points: &[f64]) -> Durat
     best
 }
 
-/// Steps for ≈ 200 ns, refined a few times (a short chain runs faster per step than a long
-/// one, so one extrapolation from a long probe undershoots).
+/// Steps for 200 ns ± 3 %, refined until there (at most 10 rounds; a short chain runs faster
+/// per step than a long one, so one extrapolation from a long probe undershoots).
 fn calibrate(points: &[f64]) -> Synthetic {
     let mut synthetic = Synthetic { steps: 2000 };
-    for _ in 0..4 {
+    for _ in 0..10 {
         let t = objective_time(&synthetic, points).as_secs_f64();
+        if (t / 200e-9 - 1.0).abs() <= 0.03 {
+            break;
+        }
         synthetic.steps = ((synthetic.steps as f64 * 200e-9 / t).round() as usize).max(1);
     }
     synthetic
 }
+
+/// Repetitions of each overhead measurement (objective time and solve time measured afresh
+/// each time, back to back); the report gives their median and range, so one disturbed
+/// measurement on a shared machine cannot make or break a figure.
+const REPEATS: usize = 7;
 
 fn options(iterations: usize, parallel: bool, update: GbestUpdate) -> PsoOptions {
     PsoOptions {
@@ -78,11 +86,11 @@ fn options(iterations: usize, parallel: bool, update: GbestUpdate) -> PsoOptions
 const PER_DIMENSION: RandomCoefficients = RandomCoefficients::PerDimension;
 const PER_PARTICLE: RandomCoefficients = RandomCoefficients::PerParticle;
 
-/// Wall time of one solve: the fastest of 31 batches, the figure least disturbed by other
+/// Wall time of one solve: the fastest of 15 batches, the figure least disturbed by other
 /// work on the machine (the objective's time is taken the same way).
 fn solve_time<O: Objective + ?Sized>(pso: &mut Pso, objective: &O) -> Duration {
     let reps = (20_000 / (pso.options().particles * pso.options().iterations)).max(5);
-    let samples: Vec<Duration> = (0..31)
+    let samples: Vec<Duration> = (0..15)
         .map(|s| {
             let start = Instant::now();
             for seed in 0..reps {
@@ -96,13 +104,14 @@ fn solve_time<O: Objective + ?Sized>(pso: &mut Pso, objective: &O) -> Duration {
 
 fn overhead_report(objectives: &[(&str, &dyn Objective)], points: &[f64]) {
     let threads = rayon::current_num_threads();
-    println!("\n## Optimiser overhead, 28-D, rayon threads = {threads}\n");
+    println!(
+        "\n## Optimiser overhead, 28-D, rayon threads = {threads}, median (range) of {REPEATS} repeats\n"
+    );
     println!(
         "| objective | t_obj (ns) | budget | mode | solve (µs) | evals/s | overhead/update (ns) | overhead / t_obj |"
     );
     println!("|---|---|---|---|---|---|---|---|");
     for (name, objective) in objectives {
-        let t_obj = objective_time(*objective, points).as_secs_f64();
         for iterations in [5, 100] {
             for (mode, parallel, update, random) in [
                 (
@@ -141,21 +150,40 @@ fn overhead_report(objectives: &[(&str, &dyn Objective)], points: &[f64]) {
                     ..options(iterations, parallel, update)
                 };
                 let mut pso = Pso::new(&[-5.12; D], &[5.12; D], options).expect("valid options");
-                let t = solve_time(&mut pso, *objective).as_secs_f64();
                 let evals = (pso.options().particles * iterations) as f64;
-                let ideal = if parallel {
-                    evals * t_obj / threads as f64
-                } else {
-                    evals * t_obj
+                // (t_obj, t_solve, overhead per update, overhead / t_obj) per repeat.
+                let mut rows: Vec<[f64; 4]> = (0..REPEATS)
+                    .map(|_| {
+                        let t_obj = objective_time(*objective, points).as_secs_f64();
+                        let t = solve_time(&mut pso, *objective).as_secs_f64();
+                        let ideal = if parallel {
+                            evals * t_obj / threads as f64
+                        } else {
+                            evals * t_obj
+                        };
+                        let overhead = (t - ideal) / evals;
+                        [t_obj, t, overhead, overhead / t_obj]
+                    })
+                    .collect();
+                let median = |rows: &mut [[f64; 4]], k: usize| {
+                    rows.sort_by(|a, b| a[k].total_cmp(&b[k]));
+                    (rows[rows.len() / 2][k], rows[0][k], rows[rows.len() - 1][k])
                 };
-                let overhead = (t - ideal) / evals;
+                let (t_obj, _, _) = median(&mut rows, 0);
+                let (t, _, _) = median(&mut rows, 1);
+                let (o, o_lo, o_hi) = median(&mut rows, 2);
+                let (f, f_lo, f_hi) = median(&mut rows, 3);
                 println!(
-                    "| {name} | {:.0} | 50 × {iterations} | {mode} | {:.1} | {:.2e} | {:.1} | {:.1} % |",
+                    "| {name} | {:.0} | 50 × {iterations} | {mode} | {:.1} | {:.2e} | {:.1} ({:.1}–{:.1}) | {:.1} % ({:.1}–{:.1}) |",
                     t_obj * 1e9,
                     t * 1e6,
                     evals / t,
-                    overhead * 1e9,
-                    100.0 * overhead / t_obj,
+                    o * 1e9,
+                    o_lo * 1e9,
+                    o_hi * 1e9,
+                    100.0 * f,
+                    100.0 * f_lo,
+                    100.0 * f_hi,
                 );
             }
         }
