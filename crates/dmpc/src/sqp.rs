@@ -1265,13 +1265,18 @@ impl SqpController {
     /// so it becomes the Hessian.
     fn try_hessian(&mut self, penalty: f64, second: f64) -> bool {
         self.scratch.copy_from(&self.hessian);
-        for ((h, c), s) in self
-            .scratch
-            .iter_mut()
-            .zip(self.curvature.iter())
-            .zip(self.second.iter())
-        {
-            *h -= penalty * c + second * s;
+        // Contiguous column-major slices (nalgebra's element iterators are several times
+        // slower here); a zero factor skips its matrix.
+        let h = self.scratch.as_mut_slice();
+        let (c, r) = (self.curvature.as_slice(), self.second.as_slice());
+        if second == 0.0 {
+            for (h, c) in h.iter_mut().zip(c) {
+                *h -= penalty * c;
+            }
+        } else {
+            for ((h, c), s) in h.iter_mut().zip(c).zip(r) {
+                *h -= penalty * c + second * s;
+            }
         }
         if positive_definite(&self.scratch, &mut self.chol) {
             std::mem::swap(&mut self.hessian, &mut self.scratch);
