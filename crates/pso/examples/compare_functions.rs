@@ -12,18 +12,12 @@
 
 use std::time::Instant;
 
-use pso::test_functions::{Shifted, rastrigin, rosenbrock, sphere};
-use pso::{Objective, Pso, PsoOptions};
+use pso::test_functions::{SuiteProblem, standard_suite};
+use pso::{Pso, PsoOptions};
 
 const D: usize = 28;
 
 /// The shift used by the tests and by `compare.py`: `a · sin(1.3 j + 0.7)`.
-fn shift(amplitude: f64) -> Vec<f64> {
-    (0..D)
-        .map(|j| amplitude * (1.3 * j as f64 + 0.7).sin())
-        .collect()
-}
-
 fn main() -> Result<(), pso::PsoError> {
     let args: Vec<String> = std::env::args().collect();
     let arg = |name: &str| {
@@ -33,38 +27,13 @@ fn main() -> Result<(), pso::PsoError> {
     };
     let seeds: u64 = arg("--seeds").map_or(20, |s| s.parse().expect("--seeds N"));
     let fixed_w: Option<f64> = arg("--w").map(|s| s.parse().expect("--w W"));
-    type Problem = (&'static str, Box<dyn Objective>, f64);
-    let problems: Vec<Problem> = vec![
-        ("sphere", Box::new(sphere), 5.12),
-        (
-            "sphere_shifted",
-            Box::new(Shifted {
-                f: sphere,
-                shift: shift(1.5),
-            }),
-            5.12,
-        ),
-        ("rosenbrock", Box::new(rosenbrock), 2.048),
-        (
-            "rosenbrock_shifted",
-            Box::new(Shifted {
-                f: rosenbrock,
-                shift: shift(0.5),
-            }),
-            2.048,
-        ),
-        ("rastrigin", Box::new(rastrigin), 5.12),
-        (
-            "rastrigin_shifted",
-            Box::new(Shifted {
-                f: rastrigin,
-                shift: shift(1.5),
-            }),
-            5.12,
-        ),
-    ];
     let mut rows = Vec::new();
-    for (name, f, half) in &problems {
+    for SuiteProblem {
+        name,
+        objective: f,
+        half_width: half,
+    } in &standard_suite(D)
+    {
         for iterations in [5usize, 100] {
             let mut options = PsoOptions {
                 iterations,

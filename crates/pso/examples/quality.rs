@@ -4,16 +4,10 @@
 //! `cargo run --release -p mwmr-pso --example quality -- [--seeds 50] [--vmax 0.5]
 //! [--random per_dimension|per_particle]`
 
-use pso::test_functions::{Shifted, rastrigin, rosenbrock, sphere};
-use pso::{GbestUpdate, Objective, Pso, PsoOptions, RandomCoefficients};
+use pso::test_functions::{SuiteProblem, standard_suite};
+use pso::{GbestUpdate, Pso, PsoOptions, RandomCoefficients};
 
 const D: usize = 28;
-
-fn shift(amplitude: f64) -> Vec<f64> {
-    (0..D)
-        .map(|j| amplitude * (1.3 * j as f64 + 0.7).sin())
-        .collect()
-}
 
 fn main() -> Result<(), pso::PsoError> {
     let args: Vec<String> = std::env::args().collect();
@@ -33,39 +27,14 @@ fn main() -> Result<(), pso::PsoError> {
         Some("per_particle") => RandomCoefficients::PerParticle,
         Some(other) => panic!("--random per_dimension|per_particle, found {other}"),
     };
-    type Problem = (&'static str, Box<dyn Objective>, f64);
-    let problems: Vec<Problem> = vec![
-        ("sphere", Box::new(sphere), 5.12),
-        (
-            "sphere_shifted",
-            Box::new(Shifted {
-                f: sphere,
-                shift: shift(1.5),
-            }),
-            5.12,
-        ),
-        ("rosenbrock", Box::new(rosenbrock), 2.048),
-        (
-            "rosenbrock_shifted",
-            Box::new(Shifted {
-                f: rosenbrock,
-                shift: shift(0.5),
-            }),
-            2.048,
-        ),
-        ("rastrigin", Box::new(rastrigin), 5.12),
-        (
-            "rastrigin_shifted",
-            Box::new(Shifted {
-                f: rastrigin,
-                shift: shift(1.5),
-            }),
-            5.12,
-        ),
-    ];
     println!("| function | particles × iterations | v_max | sequential mean | synchronous mean |");
     println!("|---|---|---|---|---|");
-    for (name, f, half) in &problems {
+    for SuiteProblem {
+        name,
+        objective: f,
+        half_width: half,
+    } in &standard_suite(D)
+    {
         for iterations in [5, 100] {
             for &velocity_limit in &vmaxes {
                 let mut means = [0.0; 2];

@@ -32,6 +32,61 @@ pub fn rastrigin(x: &[f64]) -> f64 {
         .sum()
 }
 
+/// The shift the crate's tests, examples and benchmarks use: `amplitude · sin(1.3 j + 0.7)` in
+/// dimension `j` (irregular, inside the usual boxes for `amplitude` up to 1.5; the pyswarms
+/// comparison script under `benches/` uses the same formula).
+#[must_use]
+pub fn standard_shift(dim: usize, amplitude: f64) -> Vec<f64> {
+    (0..dim)
+        .map(|j| amplitude * (1.3 * j as f64 + 0.7).sin())
+        .collect()
+}
+
+/// One problem of [`standard_suite`].
+pub struct SuiteProblem {
+    /// `sphere`, `sphere_shifted`, `rosenbrock`, … (the names the comparison tables print).
+    pub name: &'static str,
+    /// The function.
+    pub objective: Box<dyn Objective>,
+    /// The box is `[−half_width, half_width]` in every dimension.
+    pub half_width: f64,
+}
+
+impl std::fmt::Debug for SuiteProblem {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("SuiteProblem")
+            .field("name", &self.name)
+            .field("half_width", &self.half_width)
+            .finish_non_exhaustive()
+    }
+}
+
+/// The six problems of the quality and comparison runs in `dim` dimensions: sphere and
+/// Rastrigin on `[−5.12, 5.12]`, Rosenbrock on `[−2.048, 2.048]`, each as is and shifted by
+/// [`standard_shift`] (amplitude 1.5, Rosenbrock 0.5).
+#[must_use]
+pub fn standard_suite(dim: usize) -> Vec<SuiteProblem> {
+    let problem = |name, objective: Box<dyn Objective>, half_width| SuiteProblem {
+        name,
+        objective,
+        half_width,
+    };
+    let shifted = |f: fn(&[f64]) -> f64, amplitude| -> Box<dyn Objective> {
+        Box::new(Shifted {
+            f,
+            shift: standard_shift(dim, amplitude),
+        })
+    };
+    vec![
+        problem("sphere", Box::new(sphere), 5.12),
+        problem("sphere_shifted", shifted(sphere, 1.5), 5.12),
+        problem("rosenbrock", Box::new(rosenbrock), 2.048),
+        problem("rosenbrock_shifted", shifted(rosenbrock, 0.5), 2.048),
+        problem("rastrigin", Box::new(rastrigin), 5.12),
+        problem("rastrigin_shifted", shifted(rastrigin, 1.5), 5.12),
+    ]
+}
+
 /// `f(x − shift)`: the function `f` with its optimum moved by `shift`.
 ///
 /// Holds a scratch-free evaluation for dimensions up to 64 (on the stack); larger problems

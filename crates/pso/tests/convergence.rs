@@ -10,17 +10,11 @@
 //! Rastrigin's are loose: a 28-D Rastrigin has ~10^28 local minima and PSO with these
 //! parameters settles in one of them.
 
-use pso::test_functions::{Shifted, rastrigin, rosenbrock, sphere};
+use pso::test_functions::{Shifted, rastrigin, rosenbrock, sphere, standard_shift};
 use pso::{Objective, Pso, PsoOptions, RandomCoefficients};
 
 const D: usize = 28;
 const SEEDS: u64 = 20;
-
-fn shift(amplitude: f64) -> Vec<f64> {
-    (0..D)
-        .map(|j| amplitude * (1.3 * j as f64 + 0.7).sin())
-        .collect()
-}
 
 /// Solves for every seed; returns the worst best cost and the worst distance to `optimum`.
 fn worst<O: Objective + ?Sized>(
@@ -97,7 +91,7 @@ fn sphere_28d() {
 #[test]
 fn sphere_28d_shifted() {
     // measured worst: 4.3e-2, distance 0.21 / 0.39, distance 0.62
-    let s = shift(1.5);
+    let s = standard_shift(D, 1.5);
     check(
         "sphere shifted",
         &Shifted {
@@ -130,7 +124,7 @@ fn rosenbrock_28d() {
 #[test]
 fn rosenbrock_28d_shifted() {
     // measured worst: 27.7 / 47.6
-    let s = shift(0.5);
+    let s = standard_shift(D, 0.5);
     let optimum: Vec<f64> = s.iter().map(|v| v + 1.0).collect();
     check(
         "rosenbrock shifted",
@@ -163,7 +157,7 @@ fn rastrigin_28d() {
 #[test]
 fn rastrigin_28d_shifted() {
     // measured worst: 77.7 / 108.9
-    let s = shift(1.5);
+    let s = standard_shift(D, 1.5);
     check(
         "rastrigin shifted",
         &Shifted {
