@@ -12,9 +12,9 @@
 //! x_i,j     ← clamp(x_i,j, lower_j, upper_j)                                              (38)
 //! ```
 //!
-//! with `r1, r2 ~ U[0, 1)` drawn afresh for every particle, move and dimension (or, as (34) is
-//! printed, once per particle and move: [`RandomCoefficients`]), (37) applied to the new
-//! velocity before (35), and (38) to the new position.
+//! with `r1, r2 ~ U[0, 1)` drawn once per particle and move, as (34) is printed (the default), or
+//! afresh for every dimension as well ([`RandomCoefficients`]), (37) applied to the new velocity
+//! before (35), and (38) to the new position.
 //!
 //! Choices where the paper is silent (each documented where it lives):
 //! - **Counting**: `iterations` (`Nc_max`) is the number of evaluation rounds, so a solve makes
