@@ -81,8 +81,8 @@ pub struct PsoOptions {
     /// [`validate`](Self::validate) rejects the pair rather than silently running serially.
     /// Results are bit-identical with or without it, on any number of threads. All rounds of
     /// a solve run inside one job on the pool, in tasks of at least `particles / (4 × threads)`
-    /// particles; on two cores it pays for objectives of a microsecond or more — at the paper's
-    /// 50 × 5 with a 200 ns objective it is about break-even (`docs/benchmarks.md`).
+    /// particles. Measured on two cores with a 200 ns objective: about break-even at the paper's
+    /// 50 × 5, 1.1–1.2× faster than serial at 50 × 100 (`docs/benchmarks.md`).
     /// Ignored by [`Pso::minimize_batch`](crate::Pso::minimize_batch), where the batch
     /// objective decides how to evaluate.
     pub parallel: bool,
