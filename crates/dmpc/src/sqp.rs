@@ -1574,6 +1574,23 @@ mod tests {
     use super::positive_definite;
     use super::{DMatrix, Obstacle, Vector2, clearance_and_normal, obstacle_curvature};
 
+    /// Robot 1 alone at step 0, knowing the reference (no neighbours, no obstacles).
+    fn lone_leader<'a>(
+        state: &'a mwmr_model::State,
+        reference: &'a crate::Reference,
+    ) -> crate::Observation<'a> {
+        crate::Observation {
+            id: 1,
+            step: 0,
+            time: 0.0,
+            state,
+            offset: [0.0, 0.0],
+            reference: Some(reference),
+            inbox: &[],
+            obstacles: &[],
+        }
+    }
+
     /// Second difference of the clearance along the tangent at `p`.
     fn fd_curvature(o: &Obstacle, p: Vector2<f64>) -> f64 {
         let (_, n) = clearance_and_normal(o, &p);
@@ -1630,7 +1647,7 @@ mod tests {
     /// saturation; Gauss–Newton alone is not.
     #[test]
     fn second_order_hessian_matches_central_differences() {
-        use crate::{Controller, DmpcSettings, Observation, Plan, Reference};
+        use crate::{Controller, DmpcSettings, Plan, Reference};
         use mwmr_model::{Integrator, Pose, RobotModel, RobotParams, State, WheelSpeeds};
         for integrator in [Integrator::SemiImplicitEuler, Integrator::ExplicitEuler] {
             let model = RobotModel::new(RobotParams::default()).expect("paper parameters");
@@ -1652,16 +1669,7 @@ mod tests {
                 pose: Pose::new(0.1, 0.2, 0.4),
                 wheel_speeds: WheelSpeeds::new(6.0, -4.0, 5.0, -7.0),
             };
-            let obs = Observation {
-                id: 1,
-                step: 0,
-                time: 0.0,
-                state: &state,
-                offset: [0.0, 0.0],
-                reference: Some(&reference),
-                inbox: &[],
-                obstacles: &[],
-            };
+            let obs = lone_leader(&state, &reference);
             sqp.solve(&obs, &mut Plan::default()); // sets the problem
             let nu = sqp.problem.dim();
             for (i, u) in sqp.u.iter_mut().enumerate() {
@@ -1704,7 +1712,7 @@ mod tests {
     /// over the horizon is not.
     #[test]
     fn unwound_plans_hold_the_desired_heading_up_to_whole_turns() {
-        use crate::{Controller, DmpcSettings, Observation, Plan, Reference};
+        use crate::{Controller, DmpcSettings, Plan, Reference};
         use mwmr_model::{Pose, RobotModel, RobotParams, State, WheelSpeeds};
         let model = RobotModel::new(RobotParams::default()).expect("paper parameters");
         let mut sqp = super::SqpController::new(
@@ -1722,16 +1730,7 @@ mod tests {
             heading,
         };
         let mut check = |state: State| {
-            let obs = Observation {
-                id: 1,
-                step: 0,
-                time: 0.0,
-                state: &state,
-                offset: [0.0, 0.0],
-                reference: Some(&reference),
-                inbox: &[],
-                obstacles: &[],
-            };
+            let obs = lone_leader(&state, &reference);
             sqp.solve(&obs, &mut Plan::default()); // sets the problem
             sqp.u.fill(0.0);
             let unwound = sqp.unwound();
