@@ -7,7 +7,6 @@
 
 use std::ops::Range;
 
-use rand::Rng;
 use rayon::prelude::*;
 
 use crate::objective::sanitize;
@@ -50,6 +49,90 @@ struct Bounds {
     width: Vec<f64>,
     vmax: Vec<f64>,
     vmin: Vec<f64>,
+    /// The limits shared by every dimension, if the box has the same bounds in all of them
+    /// (the DMPC agent's input box does): moves and draws then keep them in registers instead
+    /// of loading four numbers per dimension. The same numbers either way.
+    same: Option<Limit>,
+}
+
+/// One dimension's limits: the box `[lo, hi]`, its width and the velocity limits (37).
+#[derive(Clone, Copy, Debug)]
+struct Limit {
+    lo: f64,
+    hi: f64,
+    width: f64,
+    vmin: f64,
+    vmax: f64,
+}
+
+/// The limits of a run of dimensions, [`Same`] for all or [`PerDim`].
+trait Limits: Copy {
+    /// The limits of dimensions `range` (of those this covers).
+    fn range(self, range: Range<usize>) -> Self;
+    /// The limits of the `j`-th dimension covered.
+    fn at(&self, j: usize) -> Limit;
+}
+
+/// One [`Limit`] for every dimension.
+#[derive(Clone, Copy)]
+struct Same(Limit);
+
+impl Limits for Same {
+    #[inline(always)]
+    fn range(self, _: Range<usize>) -> Self {
+        self
+    }
+    #[inline(always)]
+    fn at(&self, _: usize) -> Limit {
+        self.0
+    }
+}
+
+/// A [`Limit`] per dimension, read from [`Bounds`]' vectors.
+#[derive(Clone, Copy)]
+struct PerDim<'a> {
+    lo: &'a [f64],
+    hi: &'a [f64],
+    width: &'a [f64],
+    vmin: &'a [f64],
+    vmax: &'a [f64],
+}
+
+impl<'a> PerDim<'a> {
+    fn of(b: &'a Bounds) -> Self {
+        Self {
+            lo: &b.lower,
+            hi: &b.upper,
+            width: &b.width,
+            vmin: &b.vmin,
+            vmax: &b.vmax,
+        }
+    }
+}
+
+impl<'a> Limits for PerDim<'a> {
+    #[inline(always)]
+    fn range(self, r: Range<usize>) -> Self {
+        let len = r.len();
+        let cut = |s: &'a [f64]| -> &'a [f64] { &s[r.clone()][..len] };
+        Self {
+            lo: cut(self.lo),
+            hi: cut(self.hi),
+            width: cut(self.width),
+            vmin: cut(self.vmin),
+            vmax: cut(self.vmax),
+        }
+    }
+    #[inline(always)]
+    fn at(&self, j: usize) -> Limit {
+        Limit {
+            lo: self.lo[j],
+            hi: self.hi[j],
+            width: self.width[j],
+            vmin: self.vmin[j],
+            vmax: self.vmax[j],
+        }
+    }
 }
 
 impl Bounds {
@@ -62,6 +145,7 @@ impl Bounds {
             width: vec![0.0; n],
             vmax: vec![0.0; n],
             vmin: vec![0.0; n],
+            same: None,
         };
         b.derive(velocity_limit);
         Ok(b)
@@ -80,6 +164,16 @@ impl Bounds {
             *vmax = velocity_limit * *w;
             *vmin = -*vmax;
         }
+        let (lo, hi) = (self.lower[0], self.upper[0]);
+        // Equal bounds give equal derived limits: they are computed by the same operations.
+        let same = |v: &[f64], x: f64| v.iter().all(|y| y.to_bits() == x.to_bits());
+        self.same = (same(&self.lower, lo) && same(&self.upper, hi)).then(|| Limit {
+            lo,
+            hi,
+            width: self.width[0],
+            vmin: self.vmin[0],
+            vmax: self.vmax[0],
+        });
     }
 }
 
@@ -137,40 +231,74 @@ const BLOCK: usize = 32;
 /// `r1`, `r2` come from the particle's own stream (see the `rng` module): per dimension, one
 /// draw per dimension (`r1` from its high half, `r2` from its low half); per particle, one
 /// draw per move.
+///
+/// If `fresh` (the last evaluation improved on `Pbest_i`, whose row has not been written yet:
+/// see [`update_pbest`]), the move writes the position it leaves into the `pbest` row as it
+/// goes, and clears `fresh`.
 #[inline]
+#[allow(clippy::too_many_arguments)]
 fn move_particle(
     x: &mut [f64],
     v: &mut [f64],
-    pbest: &[f64],
+    pbest: &mut [f64],
+    fresh: &mut bool,
     gbest: &[f64],
     bounds: &Bounds,
     k: MoveCoefficients,
     stream: &mut Stream,
 ) {
+    match bounds.same {
+        Some(limit) => move_within(x, v, pbest, fresh, gbest, Same(limit), k, stream),
+        None => move_within(x, v, pbest, fresh, gbest, PerDim::of(bounds), k, stream),
+    }
+}
+
+/// [`move_particle`] within `limits`.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn move_within(
+    x: &mut [f64],
+    v: &mut [f64],
+    pbest: &mut [f64],
+    fresh: &mut bool,
+    gbest: &[f64],
+    bounds: impl Limits,
+    k: MoveCoefficients,
+    stream: &mut Stream,
+) {
     let n = x.len();
-    match k.random {
-        RandomCoefficients::PerDimension => draw_blocks(n, stream, |range, draws| {
-            move_block(x, v, pbest, gbest, bounds, k, range, |j| {
-                split_uniforms(draws[j])
-            });
+    let write_pbest = std::mem::take(fresh);
+    match (k.random, write_pbest) {
+        (RandomCoefficients::PerDimension, write) => draw_blocks(n, stream, |range, draws| {
+            let r = |j: usize| split_uniforms(draws[j]);
+            if write {
+                move_block::<true>(x, v, pbest, gbest, bounds, k, range, r);
+            } else {
+                move_block::<false>(x, v, pbest, gbest, bounds, k, range, r);
+            }
         }),
-        RandomCoefficients::PerParticle => {
+        (RandomCoefficients::PerParticle, true) => {
             let (r1, r2) = uniform_pair(stream);
-            move_block(x, v, pbest, gbest, bounds, k, 0..n, |_| (r1, r2));
+            move_block::<true>(x, v, pbest, gbest, bounds, k, 0..n, |_| (r1, r2));
+        }
+        (RandomCoefficients::PerParticle, false) => {
+            let (r1, r2) = uniform_pair(stream);
+            move_block::<false>(x, v, pbest, gbest, bounds, k, 0..n, |_| (r1, r2));
         }
     }
 }
 
 /// The arithmetic of a move over dimensions `range`; `r(j)` gives `(r1, r2)` for the `j`-th
-/// dimension of the range.
+/// dimension of the range. `WRITE_PBEST`: `Pbest_i` is the current position, to be stored in
+/// the `pbest` row (reading it back would give the same numbers: `p − x` is `+0` either way).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn move_block(
+fn move_block<const WRITE_PBEST: bool>(
     x: &mut [f64],
     v: &mut [f64],
-    pbest: &[f64],
+    pbest: &mut [f64],
     gbest: &[f64],
-    bounds: &Bounds,
+    bounds: impl Limits,
     k: MoveCoefficients,
     range: Range<usize>,
     r: impl Fn(usize) -> (f64, f64),
@@ -178,22 +306,23 @@ fn move_block(
     let len = range.len();
     let x = &mut x[range.clone()];
     let v = &mut v[range.clone()];
-    let (p, g) = (&pbest[range.clone()], &gbest[range.clone()]);
-    let (lo, hi, vmin, vmax) = (
-        &bounds.lower[range.clone()],
-        &bounds.upper[range.clone()],
-        &bounds.vmin[range.clone()],
-        &bounds.vmax[range],
-    );
-    let (x, v, p, g) = (&mut x[..len], &mut v[..len], &p[..len], &g[..len]);
-    let (lo, hi, vmin, vmax) = (&lo[..len], &hi[..len], &vmin[..len], &vmax[..len]);
+    let (p, g) = (&mut pbest[range.clone()], &gbest[range.clone()]);
+    let limits = bounds.range(range);
+    let (x, v, p, g) = (&mut x[..len], &mut v[..len], &mut p[..len], &g[..len]);
     for j in 0..len {
         let (r1, r2) = r(j);
         let xj = x[j];
-        let vj = k.w * v[j] + k.c1 * r1 * (p[j] - xj) + k.c2 * r2 * (g[j] - xj);
-        let vj = clamp(vj, vmin[j], vmax[j]);
+        let pj = if WRITE_PBEST {
+            p[j] = xj;
+            xj
+        } else {
+            p[j]
+        };
+        let vj = k.w * v[j] + k.c1 * r1 * (pj - xj) + k.c2 * r2 * (g[j] - xj);
+        let l = limits.at(j);
+        let vj = clamp(vj, l.vmin, l.vmax);
         v[j] = vj;
-        x[j] = clamp(xj + vj, lo[j], hi[j]);
+        x[j] = clamp(xj + vj, l.lo, l.hi);
     }
 }
 
@@ -201,18 +330,25 @@ fn move_block(
 /// `[−v_max, v_max]`, one draw per dimension.
 #[inline]
 fn initial_draw(x: &mut [f64], v: &mut [f64], b: &Bounds, stream: &mut Stream) {
+    match b.same {
+        Some(limit) => draw_within(x, v, Same(limit), stream),
+        None => draw_within(x, v, PerDim::of(b), stream),
+    }
+}
+
+/// [`initial_draw`] within `limits`.
+#[inline(always)]
+fn draw_within(x: &mut [f64], v: &mut [f64], limits: impl Limits, stream: &mut Stream) {
     draw_blocks(x.len(), stream, |range, draws| {
         let len = draws.len();
-        let (x, v) = (&mut x[range.clone()], &mut v[range.clone()]);
-        let (lo, hi) = (&b.lower[range.clone()], &b.upper[range.clone()]);
-        let (width, vm) = (&b.width[range.clone()], &b.vmax[range]);
-        let (x, v, lo, hi) = (&mut x[..len], &mut v[..len], &lo[..len], &hi[..len]);
-        let (width, vm) = (&width[..len], &vm[..len]);
+        let limits = limits.range(range.clone());
+        let (x, v) = (&mut x[range.clone()][..len], &mut v[range][..len]);
         for j in 0..len {
             let (a, c) = split_uniforms(draws[j]);
+            let l = limits.at(j);
             // The clamp: l + (u − l)·a can round up past u.
-            x[j] = clamp(lo[j] + width[j] * a, lo[j], hi[j]);
-            v[j] = vm[j] * (2.0 * c - 1.0);
+            x[j] = clamp(l.lo + l.width * a, l.lo, l.hi);
+            v[j] = l.vmax * (2.0 * c - 1.0);
         }
     });
 }
@@ -247,11 +383,17 @@ fn clamp(v: f64, lo: f64, hi: f64) -> f64 {
 
 /// Personal-best update of Algorithm 2 lines 5–8 / 15–18 (`first`: round 1 sets it outright,
 /// so a stale best from a previous solve can never survive, even when every cost is `+∞`).
+///
+/// Only the cost is stored here; `fresh` records that `Pbest_i` is now the particle's current
+/// position. The row itself is written by the particle's next move, which reads the position
+/// anyway ([`move_particle`]), and `Gbest` is copied from the position row meanwhile
+/// ([`Pso::update_gbest_from_all`]). A separate copy of the row after every improving
+/// evaluation was a tenth of a short solve's own time.
 #[inline]
-fn update_pbest(x: &[f64], cost: f64, pbest: &mut [f64], pbest_cost: &mut f64, first: bool) {
+fn update_pbest(cost: f64, pbest_cost: &mut f64, fresh: &mut bool, first: bool) {
     if first || cost < *pbest_cost {
-        pbest.copy_from_slice(x);
         *pbest_cost = cost;
+        *fresh = true;
     }
 }
 
@@ -303,6 +445,7 @@ fn particle_round<O: Objective + ?Sized>(
     v: &mut [f64],
     pbest: &mut [f64],
     pbest_cost: &mut f64,
+    fresh: &mut bool,
     stream: &mut Stream,
     prelude: Prelude<'_>,
     gbest: &[f64],
@@ -315,12 +458,12 @@ fn particle_round<O: Objective + ?Sized>(
             true
         }
         Prelude::Move(k) => {
-            move_particle(x, v, pbest, gbest, bounds, k, stream);
+            move_particle(x, v, pbest, fresh, gbest, bounds, k, stream);
             false
         }
     };
     let c = sanitize(objective.cost(x));
-    update_pbest(x, c, pbest, pbest_cost, first);
+    update_pbest(c, pbest_cost, fresh, first);
 }
 
 /// The swarm's workspace: allocated once in [`new`](Self::new), reused by every solve; no
@@ -337,10 +480,13 @@ pub struct Pso {
     x: Vec<f64>,
     /// Velocities `v_i`, same layout.
     v: Vec<f64>,
-    /// Personal bests `Pbest_i`, same layout.
+    /// Personal bests `Pbest_i`, same layout (row `i` is stale while `fresh[i]`).
     pbest: Vec<f64>,
     /// `J(Pbest_i)`.
     pbest_cost: Vec<f64>,
+    /// `Pbest_i` is `x_i`, and its row is written at the particle's next move
+    /// ([`update_pbest`]).
+    fresh: Vec<bool>,
     /// Costs of the current positions (scratch for the batch path).
     cost: Vec<f64>,
     /// `Gbest` (kept apart from `pbest` so moves can read it while rows are written).
@@ -368,6 +514,7 @@ impl Pso {
             v: vec![0.0; n * dim],
             pbest: vec![0.0; n * dim],
             pbest_cost: vec![f64::INFINITY; n],
+            fresh: vec![false; n],
             cost: vec![f64::INFINITY; n],
             gbest: vec![0.0; dim],
             gbest_cost: f64::INFINITY,
@@ -446,6 +593,7 @@ impl Pso {
         self.v.resize(n * d, 0.0);
         self.pbest.resize(n * d, 0.0);
         self.pbest_cost.resize(n, f64::INFINITY);
+        self.fresh.resize(n, false);
         self.cost.resize(n, f64::INFINITY);
         self.streams.resize_with(n, || particle_stream(0, 0));
         let h = &mut self.solution.history;
@@ -580,7 +728,8 @@ impl Pso {
         }
         if let Some(i) = best {
             let d = self.dim;
-            self.gbest.copy_from_slice(&self.pbest[i * d..(i + 1) * d]);
+            let rows = if self.fresh[i] { &self.x } else { &self.pbest };
+            self.gbest.copy_from_slice(&rows[i * d..(i + 1) * d]);
             self.gbest_cost = best_cost;
         }
     }
@@ -598,8 +747,9 @@ impl Pso {
     fn move_all(&mut self, nc: usize) {
         let (k, d) = (self.coefficients(nc), self.dim);
         let rows = self.x.chunks_exact_mut(d).zip(self.v.chunks_exact_mut(d));
-        for ((x, v), (p, s)) in rows.zip(self.pbest.chunks_exact(d).zip(&mut self.streams)) {
-            move_particle(x, v, p, &self.gbest, &self.bounds, k, s);
+        let bests = self.pbest.chunks_exact_mut(d).zip(&mut self.fresh);
+        for (((x, v), (p, fresh)), s) in rows.zip(bests).zip(&mut self.streams) {
+            move_particle(x, v, p, fresh, &self.gbest, &self.bounds, k, s);
         }
     }
 
@@ -607,10 +757,10 @@ impl Pso {
     fn evaluate_all<E: Evaluate>(&mut self, eval: &mut E, first: bool) {
         let d = self.dim;
         eval.all(&self.x, d, &mut self.cost);
-        let rows = self.x.chunks_exact(d).zip(self.pbest.chunks_exact_mut(d));
-        for ((x, p), (c, pc)) in rows.zip(self.cost.iter_mut().zip(&mut self.pbest_cost)) {
+        let bests = self.pbest_cost.iter_mut().zip(&mut self.fresh);
+        for (c, (pc, fresh)) in self.cost.iter_mut().zip(bests) {
             *c = sanitize(*c);
-            update_pbest(x, *c, p, pc, first);
+            update_pbest(*c, pc, fresh, first);
         }
     }
 
@@ -652,13 +802,14 @@ impl Pso {
                 self.v.par_chunks_exact_mut(d),
                 self.pbest.par_chunks_exact_mut(d),
                 self.pbest_cost.par_iter_mut(),
+                self.fresh.par_iter_mut(),
                 self.streams.par_iter_mut(),
             )
                 .into_par_iter()
                 .enumerate()
                 .with_min_len(min_len)
-                .for_each(|(i, (x, v, p, pc, s))| {
-                    particle_round(i, x, v, p, pc, s, prelude, gbest, bounds, objective);
+                .for_each(|(i, (x, v, p, pc, fresh, s))| {
+                    particle_round(i, x, v, p, pc, fresh, s, prelude, gbest, bounds, objective);
                 });
             self.update_gbest_from_all(nc == 1);
             self.solution.history.push(self.gbest_cost);
@@ -684,14 +835,16 @@ impl Pso {
                 let rows = i * d..(i + 1) * d;
                 let c = sanitize(eval.one(&self.x[rows.clone()]));
                 let (x, p) = (&mut self.x[rows.clone()], &mut self.pbest[rows]);
-                update_pbest(x, c, p, &mut self.pbest_cost[i], false);
+                let fresh = &mut self.fresh[i];
+                update_pbest(c, &mut self.pbest_cost[i], fresh, false);
                 if c < self.gbest_cost {
                     self.gbest.copy_from_slice(x);
                     self.gbest_cost = c;
                 }
                 if nc < iterations {
                     let v = &mut self.v[i * d..(i + 1) * d];
-                    move_particle(x, v, p, &self.gbest, &self.bounds, k, &mut self.streams[i]);
+                    let (b, s) = (&self.bounds, &mut self.streams[i]);
+                    move_particle(x, v, p, fresh, &self.gbest, b, k, s);
                 }
             }
             self.solution.history.push(self.gbest_cost);
