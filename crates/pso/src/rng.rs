@@ -65,6 +65,85 @@ pub(crate) fn particle_stream(seed: u64, index: usize) -> Stream {
     }
 }
 
+/// Fills row `i` of `rows` (`rows.len() / streams.len()` numbers each) with the next outputs of
+/// `streams[i]`: the same numbers as drawing them stream by stream. Where the processor has
+/// AVX2, four streams step side by side in 4-wide integer vectors, in under half the
+/// instructions.
+pub(crate) fn fill_rows(streams: &mut [Stream], rows: &mut [u64]) {
+    if streams.is_empty() {
+        return;
+    }
+    let d = rows.len() / streams.len();
+    #[cfg(target_arch = "x86_64")]
+    if let Some(simd) = pulp::x86::V3::try_new() {
+        let op = FillRowsV3 {
+            simd,
+            streams,
+            rows,
+            d,
+        };
+        return pulp::Simd::vectorize(simd, op);
+    }
+    fill_rows_one_by_one(streams, rows, d);
+}
+
+fn fill_rows_one_by_one(streams: &mut [Stream], rows: &mut [u64], d: usize) {
+    for (stream, row) in streams.iter_mut().zip(rows.chunks_exact_mut(d)) {
+        row.iter_mut().for_each(|u| *u = stream.next_u64());
+    }
+}
+
+/// [`fill_rows`] with AVX2: lane `k` of each vector is stream `k` of a group of four.
+#[cfg(target_arch = "x86_64")]
+struct FillRowsV3<'a> {
+    simd: pulp::x86::V3,
+    streams: &'a mut [Stream],
+    rows: &'a mut [u64],
+    d: usize,
+}
+
+#[cfg(target_arch = "x86_64")]
+impl pulp::WithSimd for FillRowsV3<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) {
+        use pulp::u64x4;
+        let (simd, d) = (self.simd, self.d);
+        let rotl23 =
+            |x| simd.or_u64x4(simd.shl_const_u64x4::<23>(x), simd.shr_const_u64x4::<41>(x));
+        let rotl45 =
+            |x| simd.or_u64x4(simd.shl_const_u64x4::<45>(x), simd.shr_const_u64x4::<19>(x));
+        let mut groups = self.streams.chunks_exact_mut(4);
+        let mut blocks = self.rows.chunks_exact_mut(4 * d);
+        for (g, block) in (&mut groups).zip(&mut blocks) {
+            let word = |w: usize| u64x4(g[0].s[w], g[1].s[w], g[2].s[w], g[3].s[w]);
+            let [mut s0, mut s1, mut s2, mut s3] = [word(0), word(1), word(2), word(3)];
+            let (r0, rest) = block.split_at_mut(d);
+            let (r1, rest) = rest.split_at_mut(d);
+            let (r2, r3) = rest.split_at_mut(d);
+            let (r0, r1, r2, r3) = (&mut r0[..d], &mut r1[..d], &mut r2[..d], &mut r3[..d]);
+            for j in 0..d {
+                let sum = simd.wrapping_add_u64x4(s0, s3);
+                let u64x4(a, b, c, e) = simd.wrapping_add_u64x4(rotl23(sum), s0);
+                (r0[j], r1[j], r2[j], r3[j]) = (a, b, c, e);
+                let t = simd.shl_const_u64x4::<17>(s1);
+                s2 = simd.xor_u64x4(s2, s0);
+                s3 = simd.xor_u64x4(s3, s1);
+                s1 = simd.xor_u64x4(s1, s2);
+                s0 = simd.xor_u64x4(s0, s3);
+                s2 = simd.xor_u64x4(s2, t);
+                s3 = rotl45(s3);
+            }
+            for (k, stream) in g.iter_mut().enumerate() {
+                let lane = |v: u64x4| [v.0, v.1, v.2, v.3][k];
+                stream.s = [lane(s0), lane(s1), lane(s2), lane(s3)];
+            }
+        }
+        fill_rows_one_by_one(groups.into_remainder(), blocks.into_remainder(), d);
+    }
+}
+
 const TWO_POW_M32: f64 = 1.0 / 4_294_967_296.0;
 
 /// Two independent uniforms in `[0, 1)` with 32-bit resolution from one draw.
@@ -102,6 +181,21 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn rows_hold_each_streams_own_numbers() {
+        // 7 streams: one group of four side by side, three one by one.
+        let streams: Vec<Stream> = (0..7).map(|i| particle_stream(11, i)).collect();
+        let (mut together, mut alone) = (streams.clone(), streams);
+        let mut rows = vec![0; 7 * 30];
+        fill_rows(&mut together, &mut rows);
+        for (stream, row) in alone.iter_mut().zip(rows.chunks_exact(30)) {
+            for &u in row {
+                assert_eq!(u, stream.next_u64());
+            }
+        }
+        assert_eq!(together, alone);
     }
 
     #[test]

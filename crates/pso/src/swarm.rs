@@ -11,7 +11,7 @@ use rayon::prelude::*;
 
 use crate::objective::sanitize;
 use crate::options::{GbestUpdate, PsoOptions, RandomCoefficients};
-use crate::rng::{Stream, particle_stream, split_uniforms, uniform_pair};
+use crate::rng::{Stream, fill_rows, particle_stream, split_uniforms, uniform_pair};
 use crate::{BatchObjective, Objective, PsoError};
 
 /// Why a solve stopped.
@@ -235,7 +235,7 @@ const BLOCK: usize = 32;
 /// If `fresh` (the last evaluation improved on `Pbest_i`, whose row has not been written yet:
 /// see [`update_pbest`]), the move writes the position it leaves into the `pbest` row as it
 /// goes, and clears `fresh`.
-#[inline]
+#[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn move_particle(
     x: &mut [f64],
@@ -267,23 +267,124 @@ fn move_within(
     stream: &mut Stream,
 ) {
     let n = x.len();
-    let write_pbest = std::mem::take(fresh);
-    match (k.random, write_pbest) {
-        (RandomCoefficients::PerDimension, write) => draw_blocks(n, stream, |range, draws| {
+    let write = std::mem::take(fresh);
+    match k.random {
+        RandomCoefficients::PerDimension => draw_blocks(n, stream, |range, draws| {
             let r = |j: usize| split_uniforms(draws[j]);
-            if write {
-                move_block::<true>(x, v, pbest, gbest, bounds, k, range, r);
-            } else {
-                move_block::<false>(x, v, pbest, gbest, bounds, k, range, r);
-            }
+            move_drawn(x, v, pbest, write, gbest, bounds, k, range, r);
         }),
-        (RandomCoefficients::PerParticle, true) => {
+        RandomCoefficients::PerParticle => {
             let (r1, r2) = uniform_pair(stream);
-            move_block::<true>(x, v, pbest, gbest, bounds, k, 0..n, |_| (r1, r2));
+            move_drawn(x, v, pbest, write, gbest, bounds, k, 0..n, |_| (r1, r2));
         }
-        (RandomCoefficients::PerParticle, false) => {
-            let (r1, r2) = uniform_pair(stream);
-            move_block::<false>(x, v, pbest, gbest, bounds, k, 0..n, |_| (r1, r2));
+    }
+}
+
+/// [`move_block`], writing the `pbest` row if `write`.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn move_drawn(
+    x: &mut [f64],
+    v: &mut [f64],
+    pbest: &mut [f64],
+    write: bool,
+    gbest: &[f64],
+    limits: impl Limits,
+    k: MoveCoefficients,
+    range: Range<usize>,
+    r: impl Fn(usize) -> (f64, f64),
+) {
+    if write {
+        move_block::<true>(x, v, pbest, gbest, limits, k, range, r);
+    } else {
+        move_block::<false>(x, v, pbest, gbest, limits, k, range, r);
+    }
+}
+
+/// The moves of a whole swarm whose random numbers are already drawn (`pairs[i]` is particle
+/// `i`'s `(r1, r2)`, or row `i` of `draws` its draws per dimension), as one operation for
+/// [`pulp::Arch::dispatch`]: compiled for the widest vector instructions the processor has
+/// (AVX2 where there is one) instead of baseline SSE2, twice the dimensions per instruction.
+/// The numbers are the same either way: Rust never fuses a multiply and an add, and packed
+/// operations round exactly as scalar ones. (The generators stay in baseline code: they are
+/// scalar integer work, which wider vectors do not speed up and LLVM's vectoriser slows down.)
+struct MoveRows<'a> {
+    x: &'a mut [f64],
+    v: &'a mut [f64],
+    pbest: &'a mut [f64],
+    fresh: &'a mut [bool],
+    gbest: &'a [f64],
+    bounds: &'a Bounds,
+    k: MoveCoefficients,
+    pairs: &'a [(f64, f64)],
+    draws: &'a [u64],
+}
+
+impl pulp::WithSimd for MoveRows<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) {
+        let bounds = self.bounds;
+        match bounds.same {
+            Some(limit) => self.run(Same(limit)),
+            None => self.run(PerDim::of(bounds)),
+        }
+    }
+}
+
+impl MoveRows<'_> {
+    #[inline(always)]
+    fn run(self, limits: impl Limits) {
+        let d = self.gbest.len();
+        let rows = self.x.chunks_exact_mut(d).zip(self.v.chunks_exact_mut(d));
+        let bests = self.pbest.chunks_exact_mut(d).zip(self.fresh.iter_mut());
+        let draws = self.pairs.iter().zip(self.draws.chunks_exact(d));
+        for (((x, v), (p, fresh)), (&(r1, r2), row)) in rows.zip(bests).zip(draws) {
+            let (write, g, k) = (std::mem::take(fresh), self.gbest, self.k);
+            match k.random {
+                RandomCoefficients::PerParticle => {
+                    move_drawn(x, v, p, write, g, limits, k, 0..d, |_| (r1, r2));
+                }
+                RandomCoefficients::PerDimension => {
+                    let row = &row[..d];
+                    let r = |j: usize| split_uniforms(row[j]);
+                    move_drawn(x, v, p, write, g, limits, k, 0..d, r);
+                }
+            }
+        }
+    }
+}
+
+/// The initial positions and velocities of particles whose draws are made (row `i` of `draws`
+/// for rows `i` of `x` and `v`), dispatched as [`MoveRows`] is.
+struct PlaceRows<'a> {
+    x: &'a mut [f64],
+    v: &'a mut [f64],
+    draws: &'a [u64],
+    bounds: &'a Bounds,
+}
+
+impl pulp::WithSimd for PlaceRows<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) {
+        let bounds = self.bounds;
+        match bounds.same {
+            Some(limit) => self.run(Same(limit)),
+            None => self.run(PerDim::of(bounds)),
+        }
+    }
+}
+
+impl PlaceRows<'_> {
+    #[inline(always)]
+    fn run(self, limits: impl Limits) {
+        let d = self.bounds.lower.len();
+        let rows = self.x.chunks_exact_mut(d).zip(self.v.chunks_exact_mut(d));
+        for ((x, v), draws) in rows.zip(self.draws.chunks_exact(d)) {
+            place(x, v, limits, draws);
         }
     }
 }
@@ -328,7 +429,7 @@ fn move_block<const WRITE_PBEST: bool>(
 
 /// Algorithm 2 line 2 for one particle: position uniform in the box, velocity uniform in
 /// `[−v_max, v_max]`, one draw per dimension.
-#[inline]
+#[inline(always)]
 fn initial_draw(x: &mut [f64], v: &mut [f64], b: &Bounds, stream: &mut Stream) {
     match b.same {
         Some(limit) => draw_within(x, v, Same(limit), stream),
@@ -340,17 +441,23 @@ fn initial_draw(x: &mut [f64], v: &mut [f64], b: &Bounds, stream: &mut Stream) {
 #[inline(always)]
 fn draw_within(x: &mut [f64], v: &mut [f64], limits: impl Limits, stream: &mut Stream) {
     draw_blocks(x.len(), stream, |range, draws| {
-        let len = draws.len();
         let limits = limits.range(range.clone());
-        let (x, v) = (&mut x[range.clone()][..len], &mut v[range][..len]);
-        for j in 0..len {
-            let (a, c) = split_uniforms(draws[j]);
-            let l = limits.at(j);
-            // The clamp: l + (u − l)·a can round up past u.
-            x[j] = clamp(l.lo + l.width * a, l.lo, l.hi);
-            v[j] = l.vmax * (2.0 * c - 1.0);
-        }
+        place(&mut x[range.clone()], &mut v[range], limits, draws);
     });
+}
+
+/// The arithmetic of an initial draw: `x[j]`, `v[j]` from `draws[j]` within `limits`.
+#[inline(always)]
+fn place(x: &mut [f64], v: &mut [f64], limits: impl Limits, draws: &[u64]) {
+    let len = draws.len();
+    let (x, v) = (&mut x[..len], &mut v[..len]);
+    for j in 0..len {
+        let (a, c) = split_uniforms(draws[j]);
+        let l = limits.at(j);
+        // The clamp: l + (u − l)·a can round up past u.
+        x[j] = clamp(l.lo + l.width * a, l.lo, l.hi);
+        v[j] = l.vmax * (2.0 * c - 1.0);
+    }
 }
 
 /// Visits dimensions `0..n` in blocks of at most [`BLOCK`], handing `f` each block's range and
@@ -389,7 +496,7 @@ fn clamp(v: f64, lo: f64, hi: f64) -> f64 {
 /// anyway ([`move_particle`]), and `Gbest` is copied from the position row meanwhile
 /// ([`Pso::update_gbest_from_all`]). A separate copy of the row after every improving
 /// evaluation was a tenth of a short solve's own time.
-#[inline]
+#[inline(always)]
 fn update_pbest(cost: f64, pbest_cost: &mut f64, fresh: &mut bool, first: bool) {
     if first || cost < *pbest_cost {
         *pbest_cost = cost;
@@ -407,7 +514,7 @@ struct Start<'a> {
 /// Algorithm 2 line 2 for particle `i`: seeds its stream; places warm start `i` (clamped into
 /// the box, zero velocity) if there is one, else draws the position uniformly in the box and
 /// the velocity in `[−v_max, v_max]`.
-#[inline]
+#[inline(always)]
 fn start_particle(
     i: usize,
     x: &mut [f64],
@@ -418,13 +525,18 @@ fn start_particle(
 ) {
     *stream = particle_stream(start.seed, i);
     if let Some(w) = start.warm_starts.get(i) {
-        for (j, x) in x.iter_mut().enumerate() {
-            *x = w[j].max(b.lower[j]).min(b.upper[j]);
-        }
-        v.fill(0.0);
+        place_warm(x, v, w, b);
     } else {
         initial_draw(x, v, b, stream);
     }
+}
+
+/// A warm start `w`, clamped into the box, with zero velocity.
+fn place_warm(x: &mut [f64], v: &mut [f64], w: &[f64], b: &Bounds) {
+    for (j, x) in x.iter_mut().enumerate() {
+        *x = w[j].max(b.lower[j]).min(b.upper[j]);
+    }
+    v.fill(0.0);
 }
 
 /// What a particle does before its evaluation in a round.
@@ -493,6 +605,11 @@ pub struct Pso {
     gbest: Vec<f64>,
     gbest_cost: f64,
     streams: Vec<Stream>,
+    /// Draws made for a round of serial starts or moves (`particles × dim`), before their
+    /// arithmetic is dispatched ([`MoveRows`], [`PlaceRows`]).
+    draws: Vec<u64>,
+    /// Each particle's `(r1, r2)` for a round of serial moves, likewise.
+    pairs: Vec<(f64, f64)>,
     solution: Solution,
 }
 
@@ -519,6 +636,8 @@ impl Pso {
             gbest: vec![0.0; dim],
             gbest_cost: f64::INFINITY,
             streams: (0..n).map(|i| particle_stream(0, i)).collect(),
+            draws: vec![0; n * dim],
+            pairs: vec![(0.0, 0.0); n],
             solution: Solution {
                 best_position: vec![0.0; dim],
                 best_cost: f64::INFINITY,
@@ -596,6 +715,8 @@ impl Pso {
         self.fresh.resize(n, false);
         self.cost.resize(n, f64::INFINITY);
         self.streams.resize_with(n, || particle_stream(0, 0));
+        self.draws.resize(n * d, 0);
+        self.pairs.resize(n, (0.0, 0.0));
         let h = &mut self.solution.history;
         h.reserve(options.iterations.saturating_sub(h.len()));
         self.bounds.derive(options.velocity_limit);
@@ -701,13 +822,27 @@ impl Pso {
         Ok(())
     }
 
-    /// Algorithm 2 line 2 for every particle at once (the paths that evaluate whole rounds).
+    /// Algorithm 2 line 2 for every particle at once (the paths that evaluate whole rounds):
+    /// the streams and draws first, then the arithmetic, dispatched ([`PlaceRows`]). The same
+    /// numbers as [`start_particle`] for each.
     fn start_all(&mut self, start: Start<'_>) {
         let (d, b) = (self.dim, &self.bounds);
         let rows = self.x.chunks_exact_mut(d).zip(self.v.chunks_exact_mut(d));
         for (i, ((x, v), stream)) in rows.zip(&mut self.streams).enumerate() {
-            start_particle(i, x, v, stream, b, start);
+            *stream = particle_stream(start.seed, i);
+            if let Some(w) = start.warm_starts.get(i) {
+                place_warm(x, v, w, b);
+            }
         }
+        let warm = start.warm_starts.len();
+        let drawn = warm * d..;
+        fill_rows(&mut self.streams[warm..], &mut self.draws[drawn.clone()]);
+        pulp::Arch::new().dispatch(PlaceRows {
+            x: &mut self.x[drawn.clone()],
+            v: &mut self.v[drawn.clone()],
+            draws: &self.draws[drawn],
+            bounds: b,
+        });
     }
 
     /// Algorithm 2 line 10 / 19 for a whole round: `Gbest` from the personal bests (the lowest
@@ -743,14 +878,30 @@ impl Pso {
         }
     }
 
-    /// Moves every particle towards the current `Gbest` (the move after round `nc`).
+    /// Moves every particle towards the current `Gbest` (the move after round `nc`): the draws
+    /// first, then the arithmetic, dispatched ([`MoveRows`]). The same numbers as
+    /// [`move_particle`] for each.
     fn move_all(&mut self, nc: usize) {
-        let (k, d) = (self.coefficients(nc), self.dim);
-        let rows = self.x.chunks_exact_mut(d).zip(self.v.chunks_exact_mut(d));
-        let bests = self.pbest.chunks_exact_mut(d).zip(&mut self.fresh);
-        for (((x, v), (p, fresh)), s) in rows.zip(bests).zip(&mut self.streams) {
-            move_particle(x, v, p, fresh, &self.gbest, &self.bounds, k, s);
+        let k = self.coefficients(nc);
+        match k.random {
+            RandomCoefficients::PerParticle => {
+                for (pair, stream) in self.pairs.iter_mut().zip(&mut self.streams) {
+                    *pair = uniform_pair(stream);
+                }
+            }
+            RandomCoefficients::PerDimension => fill_rows(&mut self.streams, &mut self.draws),
         }
+        pulp::Arch::new().dispatch(MoveRows {
+            x: &mut self.x,
+            v: &mut self.v,
+            pbest: &mut self.pbest,
+            fresh: &mut self.fresh,
+            gbest: &self.gbest,
+            bounds: &self.bounds,
+            k,
+            pairs: &self.pairs,
+            draws: &self.draws,
+        });
     }
 
     /// Evaluates every particle and updates the personal bests.
@@ -896,5 +1047,121 @@ impl<B: BatchObjective + ?Sized> Evaluate for BatchEval<'_, B> {
         let mut c = [f64::INFINITY];
         self.0.cost_batch(x, x.len(), &mut c);
         c[0]
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A deterministic spread of `n` numbers in `[lo, hi)`.
+    fn spread(n: usize, salt: u64, lo: f64, hi: f64) -> Vec<f64> {
+        let mut s = particle_stream(salt, 0);
+        (0..n)
+            .map(|_| lo + (hi - lo) * split_uniforms(s.next_u64()).0)
+            .collect()
+    }
+
+    fn bits(v: &[f64]) -> Vec<u64> {
+        v.iter().map(|x| x.to_bits()).collect()
+    }
+
+    type Rows = (Vec<u64>, Vec<u64>, Vec<u64>, Vec<bool>);
+
+    /// The dispatched moves and draws give the same bits in baseline code as in the widest
+    /// instructions the processor has (on a processor without AVX2 both are baseline), and the
+    /// same as moving each particle alone from its stream (the parallel and sequential paths).
+    #[test]
+    fn dispatched_arithmetic_is_the_same_on_every_path() {
+        let (n, d) = (9, 11);
+        let uneven: Vec<f64> = (0..d).map(|j| 0.5 + 0.25 * j as f64).collect();
+        for (lower, upper) in [(vec![-2.0; d], vec![3.0; d]), (vec![-1.5; d], uneven)] {
+            let bounds = Bounds::new(&lower, &upper, 0.2).expect("valid bounds");
+            let (x0, v0) = (spread(n * d, 1, -3.0, 4.0), spread(n * d, 2, -1.0, 1.0));
+            let (p0, gbest) = (spread(n * d, 3, -2.0, 3.0), spread(d, 4, -2.0, 3.0));
+            let fresh0: Vec<bool> = (0..n).map(|i| i % 3 == 0).collect();
+            let streams: Vec<Stream> = (0..n).map(|i| particle_stream(8, i)).collect();
+            for random in [
+                RandomCoefficients::PerParticle,
+                RandomCoefficients::PerDimension,
+            ] {
+                let k = MoveCoefficients {
+                    w: 0.7,
+                    c1: 2.0,
+                    c2: 2.0,
+                    random,
+                };
+                // Each particle alone, drawing from its stream.
+                let (mut x, mut v, mut p, mut f) =
+                    (x0.clone(), v0.clone(), p0.clone(), fresh0.clone());
+                let mut own = streams.clone();
+                for (i, s) in own.iter_mut().enumerate() {
+                    let r = i * d..(i + 1) * d;
+                    let (xi, vi, pi) = (&mut x[r.clone()], &mut v[r.clone()], &mut p[r]);
+                    move_particle(xi, vi, pi, &mut f[i], &gbest, &bounds, k, s);
+                }
+                let alone: Rows = (bits(&x), bits(&v), bits(&p), f);
+                // The whole swarm, its numbers drawn first as `move_all` draws them.
+                let (mut pairs, mut draws) = (vec![(0.0, 0.0); n], vec![0; n * d]);
+                let mut own = streams.clone();
+                match random {
+                    RandomCoefficients::PerParticle => {
+                        pairs
+                            .iter_mut()
+                            .zip(&mut own)
+                            .for_each(|(r, s)| *r = uniform_pair(s));
+                    }
+                    RandomCoefficients::PerDimension => fill_rows(&mut own, &mut draws),
+                }
+                let rows = |widest: bool| -> Rows {
+                    let (mut x, mut v, mut p, mut f) =
+                        (x0.clone(), v0.clone(), p0.clone(), fresh0.clone());
+                    let op = MoveRows {
+                        x: &mut x,
+                        v: &mut v,
+                        pbest: &mut p,
+                        fresh: &mut f,
+                        gbest: &gbest,
+                        bounds: &bounds,
+                        k,
+                        pairs: &pairs,
+                        draws: &draws,
+                    };
+                    if widest {
+                        pulp::Arch::new().dispatch(op);
+                    } else {
+                        pulp::Simd::vectorize(pulp::Scalar::new(), op);
+                    }
+                    (bits(&x), bits(&v), bits(&p), f)
+                };
+                assert_eq!(rows(true), alone);
+                assert_eq!(rows(false), alone);
+            }
+            // Initial draws: one particle at a time from its stream, and all rows at once.
+            let (mut x, mut v) = (vec![0.0; n * d], vec![0.0; n * d]);
+            for (i, mut s) in streams.clone().into_iter().enumerate() {
+                let r = i * d..(i + 1) * d;
+                initial_draw(&mut x[r.clone()], &mut v[r], &bounds, &mut s);
+            }
+            let mut draws = vec![0; n * d];
+            fill_rows(&mut streams.clone(), &mut draws);
+            let place = |widest: bool| {
+                let (mut xs, mut vs) = (vec![0.0; n * d], vec![0.0; n * d]);
+                let op = PlaceRows {
+                    x: &mut xs,
+                    v: &mut vs,
+                    draws: &draws,
+                    bounds: &bounds,
+                };
+                if widest {
+                    pulp::Arch::new().dispatch(op);
+                } else {
+                    pulp::Simd::vectorize(pulp::Scalar::new(), op);
+                }
+                (bits(&xs), bits(&vs))
+            };
+            assert_eq!(place(true), (bits(&x), bits(&v)));
+            assert_eq!(place(false), (bits(&x), bits(&v)));
+        }
     }
 }
