@@ -7,14 +7,21 @@
 //! expects). For each budget (50 × 5, 50 × 100) and mode (serial; parallel on rayon's pool;
 //! `r1`, `r2` per dimension or per particle) the report first prints
 //!
-//! `overhead = total solve time − evaluations × measured objective time` (serial), or
-//! `total − evaluations × objective time / threads` (parallel, against ideal scaling),
+//! `overhead = solve time − replay time` (serial), or `solve − replay / threads` (parallel,
+//! against ideal scaling),
 //!
 //! per particle update and as a fraction of the objective's time, then criterion measures the
-//! solves with throughput in evaluations per second. Sphere (a few ns) makes the subtraction
-//! nearly exact: its row is the optimiser's own cost almost alone.
+//! solves with throughput in evaluations per second. The *replay* evaluates exactly the points
+//! the same solves evaluated, in the same order, with nothing else in between: what the solves
+//! would cost if the optimiser were free. Solve and replay batches alternate and each keeps its
+//! fastest, so both see the same machine. (Timing the objective on other points misleads:
+//! Rastrigin's `cos` costs more on a fresh random swarm than near its optimum, and a
+//! latency-bound objective leaves the processor room to run the optimiser's own work in its
+//! shadow, which only a replay of the same sequence accounts for.) Sphere (a few ns) leaves
+//! almost nothing to hide behind: its row is the optimiser's own cost.
 
 use std::hint::black_box;
+use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use criterion::{BenchmarkId, Criterion, Throughput};
@@ -39,9 +46,8 @@ impl Objective for Synthetic {
     }
 }
 
-/// Mean time of one `objective` call over `points`: every position a real 50 × 100 solve
-/// evaluated (5000 distinct rows, so branch predictors cannot learn them, as they could a
-/// small set; Rastrigin's `cos` is markedly data-dependent). Fastest of 20 passes.
+/// Mean time of one `objective` call over `points` (for calibrating the synthetic objective:
+/// every position a real 50 × 100 solve evaluated). Fastest of 20 passes.
 fn objective_time<O: Objective + ?Sized>(objective: &O, points: &[f64]) -> Duration {
     let calls = points.len() / D;
     let mut best = Duration::MAX;
@@ -69,9 +75,9 @@ fn calibrate(points: &[f64]) -> Synthetic {
     synthetic
 }
 
-/// Repetitions of each overhead measurement (objective time and solve time measured afresh
-/// each time, back to back); the report gives their median and range, so one disturbed
-/// measurement on a shared machine cannot make or break a figure.
+/// Repetitions of each overhead measurement ([`solve_and_replay`] afresh each time); the
+/// report gives their median and range, so one disturbed measurement on a shared machine
+/// cannot make or break a figure.
 const REPEATS: usize = 7;
 
 fn options(iterations: usize, parallel: bool, update: GbestUpdate) -> PsoOptions {
@@ -86,23 +92,55 @@ fn options(iterations: usize, parallel: bool, update: GbestUpdate) -> PsoOptions
 const PER_DIMENSION: RandomCoefficients = RandomCoefficients::PerDimension;
 const PER_PARTICLE: RandomCoefficients = RandomCoefficients::PerParticle;
 
-/// Wall time of one solve: the fastest of 15 batches, the figure least disturbed by other
-/// work on the machine (the objective's time is taken the same way).
-fn solve_time<O: Objective + ?Sized>(pso: &mut Pso, objective: &O) -> Duration {
-    let reps = (20_000 / (pso.options().particles * pso.options().iterations)).max(5);
-    let samples: Vec<Duration> = (0..15)
-        .map(|s| {
-            let start = Instant::now();
-            for seed in 0..reps {
-                black_box(pso.minimize(objective, &[], (s * reps + seed) as u64).ok());
-            }
-            start.elapsed() / reps as u32
-        })
-        .collect();
-    samples.into_iter().min().unwrap_or_default()
+/// Every point the objective is asked for, in order.
+struct Recorder<'a> {
+    objective: &'a dyn Objective,
+    points: Mutex<Vec<f64>>,
 }
 
-fn overhead_report(objectives: &[(&str, &dyn Objective)], points: &[f64]) {
+impl Objective for Recorder<'_> {
+    fn cost(&self, x: &[f64]) -> f64 {
+        if let Ok(mut points) = self.points.lock() {
+            points.extend_from_slice(x);
+        }
+        self.objective.cost(x)
+    }
+}
+
+/// Batches per measurement: solve and replay batches alternate, and each keeps its fastest.
+const BATCHES: usize = 15;
+
+/// Wall time of one solve and of its replay (the same points through the objective alone),
+/// each the fastest of [`BATCHES`] alternating batches of `reps` solves with seeds `0..reps`.
+fn solve_and_replay(pso: &mut Pso, objective: &dyn Objective, reps: usize) -> (f64, f64) {
+    let recorder = Recorder {
+        objective,
+        points: Mutex::new(Vec::new()),
+    };
+    for seed in 0..reps {
+        black_box(pso.minimize(&recorder, &[], seed as u64).ok());
+    }
+    let points = recorder.points.into_inner().unwrap_or_default();
+    let (mut solve, mut replay) = (Duration::MAX, Duration::MAX);
+    for _ in 0..BATCHES {
+        let start = Instant::now();
+        for seed in 0..reps {
+            black_box(pso.minimize(objective, &[], seed as u64).ok());
+        }
+        solve = solve.min(start.elapsed());
+        let start = Instant::now();
+        for row in points.chunks_exact(D) {
+            black_box(objective.cost(black_box(row)));
+        }
+        replay = replay.min(start.elapsed());
+    }
+    (
+        solve.as_secs_f64() / reps as f64,
+        replay.as_secs_f64() / reps as f64,
+    )
+}
+
+fn overhead_report(objectives: &[(&str, &dyn Objective)]) {
     let threads = rayon::current_num_threads();
     println!(
         "\n## Optimiser overhead, 28-D, rayon threads = {threads}, median (range) of {REPEATS} repeats\n"
@@ -151,15 +189,16 @@ fn overhead_report(objectives: &[(&str, &dyn Objective)], points: &[f64]) {
                 };
                 let mut pso = Pso::new(&[-5.12; D], &[5.12; D], options).expect("valid options");
                 let evals = (pso.options().particles * iterations) as f64;
+                let reps = (20_000 / (pso.options().particles * iterations)).max(5);
                 // (t_obj, t_solve, overhead per update, overhead / t_obj) per repeat.
                 let mut rows: Vec<[f64; 4]> = (0..REPEATS)
                     .map(|_| {
-                        let t_obj = objective_time(*objective, points).as_secs_f64();
-                        let t = solve_time(&mut pso, *objective).as_secs_f64();
+                        let (t, replay) = solve_and_replay(&mut pso, *objective, reps);
+                        let t_obj = replay / evals;
                         let ideal = if parallel {
-                            evals * t_obj / threads as f64
+                            replay / threads as f64
                         } else {
-                            evals * t_obj
+                            replay
                         };
                         let overhead = (t - ideal) / evals;
                         [t_obj, t, overhead, overhead / t_obj]
@@ -242,7 +281,7 @@ fn main() {
         ("rastrigin", &rastrigin),
         ("synthetic_200ns", &synthetic),
     ];
-    overhead_report(&objectives, &points);
+    overhead_report(&objectives);
 
     let mut c = Criterion::default().configure_from_args();
     bench_solves(&mut c, &objectives);
