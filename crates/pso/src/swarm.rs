@@ -280,7 +280,7 @@ fn move_within(
     }
 }
 
-/// [`move_block`], writing the `pbest` row if `write`.
+/// [`move_block`], writing the current position into the `pbest` row if `write`.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn move_drawn(
@@ -294,11 +294,10 @@ fn move_drawn(
     range: Range<usize>,
     r: impl Fn(usize) -> (f64, f64),
 ) {
-    if write {
-        move_block::<true>(x, v, pbest, gbest, limits, k, range, r);
-    } else {
-        move_block::<false>(x, v, pbest, gbest, limits, k, range, r);
-    }
+    // A bit mask rather than a branch: whether a particle's last evaluation improved on its
+    // best is a coin toss in early rounds, which no predictor learns.
+    let take_x = if write { u64::MAX } else { 0 };
+    move_block(x, v, pbest, take_x, gbest, limits, k, range, r);
 }
 
 /// The moves of a whole swarm whose random numbers are already drawn (`pairs[i]` is particle
@@ -390,14 +389,16 @@ impl PlaceRows<'_> {
 }
 
 /// The arithmetic of a move over dimensions `range`; `r(j)` gives `(r1, r2)` for the `j`-th
-/// dimension of the range. `WRITE_PBEST`: `Pbest_i` is the current position, to be stored in
-/// the `pbest` row (reading it back would give the same numbers: `p − x` is `+0` either way).
+/// dimension of the range. `take_x` all ones: `Pbest_i` is the current position, to be stored
+/// in the `pbest` row (`p − x` is then `+0`, as reading the row back would give); all zeros:
+/// the row stands.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn move_block<const WRITE_PBEST: bool>(
+fn move_block(
     x: &mut [f64],
     v: &mut [f64],
     pbest: &mut [f64],
+    take_x: u64,
     gbest: &[f64],
     bounds: impl Limits,
     k: MoveCoefficients,
@@ -413,12 +414,8 @@ fn move_block<const WRITE_PBEST: bool>(
     for j in 0..len {
         let (r1, r2) = r(j);
         let xj = x[j];
-        let pj = if WRITE_PBEST {
-            p[j] = xj;
-            xj
-        } else {
-            p[j]
-        };
+        let pj = f64::from_bits((xj.to_bits() & take_x) | (p[j].to_bits() & !take_x));
+        p[j] = pj;
         let vj = k.w * v[j] + k.c1 * r1 * (pj - xj) + k.c2 * r2 * (g[j] - xj);
         let l = limits.at(j);
         let vj = clamp(vj, l.vmin, l.vmax);
@@ -498,10 +495,11 @@ fn clamp(v: f64, lo: f64, hi: f64) -> f64 {
 /// evaluation was a tenth of a short solve's own time.
 #[inline(always)]
 fn update_pbest(cost: f64, pbest_cost: &mut f64, fresh: &mut bool, first: bool) {
-    if first || cost < *pbest_cost {
-        *pbest_cost = cost;
-        *fresh = true;
-    }
+    // Without branches: early rounds improve about every other particle at random, which no
+    // predictor learns.
+    let better = first | (cost < *pbest_cost);
+    *pbest_cost = if better { cost } else { *pbest_cost };
+    *fresh |= better;
 }
 
 /// Where a solve starts: its seed and the caller's warm starts (already checked).
@@ -581,8 +579,9 @@ fn particle_round<O: Objective + ?Sized>(
 /// The swarm's workspace: allocated once in [`new`](Self::new), reused by every solve; no
 /// allocation per iteration or per solve.
 ///
-/// Memory: `3 × particles × dim + 5 × dim + 2 × particles` `f64`s, `particles` 32-byte random
-/// streams and `iterations` history entries — about 35 KiB for the paper's 50 particles in 28-D.
+/// Memory: `4 × particles × dim` 8-byte numbers (positions, velocities, personal bests and a
+/// round's draws), `7 × dim + 4 × particles` more, `particles` 32-byte random streams and flags,
+/// and `iterations` history entries — about 48 KiB for the paper's 50 particles in 28-D.
 #[derive(Debug)]
 pub struct Pso {
     options: PsoOptions,
