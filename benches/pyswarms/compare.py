@@ -12,7 +12,11 @@ Usage, from the repository root:
 
     python3 -m venv /tmp/pyswarms-venv
     /tmp/pyswarms-venv/bin/pip install pyswarms numpy
-    /tmp/pyswarms-venv/bin/python benches/pyswarms/compare.py [--seeds 20] [--w 0.65]
+    /tmp/pyswarms-venv/bin/python benches/pyswarms/compare.py [--seeds 20] [--w 0.65] \
+        [--r per-particle|per-dimension]
+
+`--r per-dimension` makes mwmr-pso draw r1, r2 afresh for every dimension, as pyswarms does
+(like for like); the default, per-particle, is the crate's default ((34) as printed).
 
 The Rust side runs `cargo run --release -p mwmr-pso --example compare_functions` (or pass
 `--rust-json FILE` with that command's output). Prints one Markdown table.
@@ -104,9 +108,9 @@ def run_pyswarms(seeds: int, w: float) -> dict:
     return rows
 
 
-def run_rust(seeds: int, w: float | None) -> dict:
+def run_rust(seeds: int, w: float | None, r: str) -> dict:
     cmd = ["cargo", "run", "--quiet", "--release", "-p", "mwmr-pso", "--example",
-           "compare_functions", "--", "--seeds", str(seeds)]
+           "compare_functions", "--", "--seeds", str(seeds), "--r", r]
     if w is not None:
         cmd += ["--w", str(w)]
     out = subprocess.run(cmd, cwd=REPO, check=True, capture_output=True, text=True).stdout
@@ -117,6 +121,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=20)
     parser.add_argument("--w", type=float, default=0.65, help="pyswarms' fixed inertia")
+    parser.add_argument("--r", choices=["per-particle", "per-dimension"], default="per-particle",
+                        help="how mwmr-pso draws r1, r2 (pyswarms: per dimension)")
     parser.add_argument("--rust-json", type=Path, help="output of the Rust example (paper schedule)")
     args = parser.parse_args()
     logging.getLogger("pyswarms").setLevel(logging.WARNING)
@@ -124,12 +130,12 @@ def main() -> None:
     if args.rust_json:
         rust = {(r["function"], r["iterations"]): r for r in json.loads(args.rust_json.read_text())["rows"]}
     else:
-        rust = run_rust(args.seeds, None)
-    rust_w = run_rust(args.seeds, args.w)
+        rust = run_rust(args.seeds, None, args.r)
+    rust_w = run_rust(args.seeds, args.w, args.r)
     py = run_pyswarms(args.seeds, args.w)
 
     print(f"28-D, {PARTICLES} particles, {args.seeds} seeds, c1 = c2 = 2, v_max = 0.1 x range; "
-          f"mean (median) best cost; time per solve, serial")
+          f"mwmr-pso r1, r2 {args.r}; mean (median) best cost; time per solve, serial")
     print()
     print(f"| function | iters | mwmr-pso w 0.9→0.4 | mwmr-pso w {args.w} | pyswarms w {args.w} "
           f"| mwmr-pso ms | pyswarms ms |")

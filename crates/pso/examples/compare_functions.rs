@@ -3,17 +3,20 @@
 //!
 //! ```text
 //! cargo run --release -p mwmr-pso --example compare_functions -- [--seeds 20] [--w 0.65]
+//!     [--r per-particle|per-dimension]
 //! ```
 //!
 //! `--w W` fixes the inertia (`w_max = w_min = W`), as pyswarms' `GlobalBestPSO` has a fixed
-//! `w`; without it the paper's schedule 0.9 → 0.4 runs. All else is the crate's default:
+//! `w`; without it the paper's schedule 0.9 → 0.4 runs. `--r per-dimension` draws `r1`, `r2`
+//! afresh for every dimension, as pyswarms does (default: once per particle and move, (34) as
+//! printed, the crate's default). All else is the crate's default:
 //! c1 = c2 = 2, v_max = 0.1 × range, positions clamped to the box, Synchronous `Gbest`
 //! (pyswarms' update), serial. `iterations` counts evaluation rounds, as pyswarms' `iters`.
 
 use std::time::Instant;
 
 use pso::test_functions::{SuiteProblem, standard_suite};
-use pso::{Pso, PsoOptions};
+use pso::{Pso, PsoOptions, RandomCoefficients};
 
 const D: usize = 28;
 
@@ -27,6 +30,11 @@ fn main() -> Result<(), pso::PsoError> {
     };
     let seeds: u64 = arg("--seeds").map_or(20, |s| s.parse().expect("--seeds N"));
     let fixed_w: Option<f64> = arg("--w").map(|s| s.parse().expect("--w W"));
+    let random = match arg("--r").map(String::as_str) {
+        None | Some("per-particle") => RandomCoefficients::PerParticle,
+        Some("per-dimension") => RandomCoefficients::PerDimension,
+        Some(other) => panic!("--r: expected per-particle or per-dimension, found {other:?}"),
+    };
     let mut rows = Vec::new();
     for SuiteProblem {
         name,
@@ -37,6 +45,7 @@ fn main() -> Result<(), pso::PsoError> {
         for iterations in [5usize, 100] {
             let mut options = PsoOptions {
                 iterations,
+                random_coefficients: random,
                 ..PsoOptions::default()
             };
             if let Some(w) = fixed_w {
@@ -62,8 +71,12 @@ fn main() -> Result<(), pso::PsoError> {
         }
     }
     let w = fixed_w.map_or("\"0.9->0.4\"".to_string(), |w| w.to_string());
+    let r = match random {
+        RandomCoefficients::PerParticle => "per-particle",
+        RandomCoefficients::PerDimension => "per-dimension",
+    };
     println!(
-        "{{\"optimizer\": \"mwmr-pso\", \"w\": {w}, \"rows\": [\n  {}\n]}}",
+        "{{\"optimizer\": \"mwmr-pso\", \"w\": {w}, \"r\": \"{r}\", \"rows\": [\n  {}\n]}}",
         rows.join(",\n  ")
     );
     Ok(())
