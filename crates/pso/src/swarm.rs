@@ -302,8 +302,8 @@ fn move_drawn(
 
 /// The moves of a whole swarm whose random numbers are already drawn (`pairs[i]` is particle
 /// `i`'s `(r1, r2)`, or row `i` of `draws` its draws per dimension), as one operation for
-/// [`pulp::Arch::dispatch`]: compiled for the widest vector instructions the processor has
-/// (AVX2 where there is one) instead of baseline SSE2, twice the dimensions per instruction.
+/// [`dispatch`]: compiled for the widest vector instructions the processor has (AVX2 where
+/// there is one) instead of baseline SSE2, twice the dimensions per instruction.
 /// The numbers are the same either way: Rust never fuses a multiply and an add, and packed
 /// operations round exactly as scalar ones. (The generators stay in baseline code: they are
 /// scalar integer work, which wider vectors do not speed up and LLVM's vectoriser slows down.)
@@ -319,20 +319,40 @@ struct MoveRows<'a> {
     draws: &'a [u64],
 }
 
-impl pulp::WithSimd for MoveRows<'_> {
+/// An operation on the swarm's rows within the box's [`Limits`], for [`dispatch`].
+trait RowsOp<'a> {
+    fn bounds(&self) -> &'a Bounds;
+    fn run(self, limits: impl Limits);
+}
+
+/// Runs `op` compiled for the widest vector instructions the processor has, with the limits in
+/// registers if the box has the same bounds in every dimension.
+#[inline(always)]
+fn dispatch<'a>(op: impl RowsOp<'a>) {
+    pulp::Arch::new().dispatch(Dispatched(op));
+}
+
+/// A [`RowsOp`] as pulp's operation.
+struct Dispatched<T>(T);
+
+impl<'a, T: RowsOp<'a>> pulp::WithSimd for Dispatched<T> {
     type Output = ();
 
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _: S) {
-        let bounds = self.bounds;
+        let bounds = self.0.bounds();
         match bounds.same {
-            Some(limit) => self.run(Same(limit)),
-            None => self.run(PerDim::of(bounds)),
+            Some(limit) => self.0.run(Same(limit)),
+            None => self.0.run(PerDim::of(bounds)),
         }
     }
 }
 
-impl MoveRows<'_> {
+impl<'a> RowsOp<'a> for MoveRows<'a> {
+    fn bounds(&self) -> &'a Bounds {
+        self.bounds
+    }
+
     #[inline(always)]
     fn run(self, limits: impl Limits) {
         let d = self.gbest.len();
@@ -364,20 +384,11 @@ struct PlaceRows<'a> {
     bounds: &'a Bounds,
 }
 
-impl pulp::WithSimd for PlaceRows<'_> {
-    type Output = ();
-
-    #[inline(always)]
-    fn with_simd<S: pulp::Simd>(self, _: S) {
-        let bounds = self.bounds;
-        match bounds.same {
-            Some(limit) => self.run(Same(limit)),
-            None => self.run(PerDim::of(bounds)),
-        }
+impl<'a> RowsOp<'a> for PlaceRows<'a> {
+    fn bounds(&self) -> &'a Bounds {
+        self.bounds
     }
-}
 
-impl PlaceRows<'_> {
     #[inline(always)]
     fn run(self, limits: impl Limits) {
         let d = self.bounds.lower.len();
@@ -836,7 +847,7 @@ impl Pso {
         let warm = start.warm_starts.len();
         let drawn = warm * d..;
         fill_rows(&mut self.streams[warm..], &mut self.draws[drawn.clone()]);
-        pulp::Arch::new().dispatch(PlaceRows {
+        dispatch(PlaceRows {
             x: &mut self.x[drawn.clone()],
             v: &mut self.v[drawn.clone()],
             draws: &self.draws[drawn],
@@ -890,7 +901,7 @@ impl Pso {
             }
             RandomCoefficients::PerDimension => fill_rows(&mut self.streams, &mut self.draws),
         }
-        pulp::Arch::new().dispatch(MoveRows {
+        dispatch(MoveRows {
             x: &mut self.x,
             v: &mut self.v,
             pbest: &mut self.pbest,
@@ -1127,9 +1138,9 @@ mod tests {
                         draws: &draws,
                     };
                     if widest {
-                        pulp::Arch::new().dispatch(op);
+                        dispatch(op);
                     } else {
-                        pulp::Simd::vectorize(pulp::Scalar::new(), op);
+                        pulp::Simd::vectorize(pulp::Scalar::new(), Dispatched(op));
                     }
                     (bits(&x), bits(&v), bits(&p), f)
                 };
@@ -1153,9 +1164,9 @@ mod tests {
                     bounds: &bounds,
                 };
                 if widest {
-                    pulp::Arch::new().dispatch(op);
+                    dispatch(op);
                 } else {
-                    pulp::Simd::vectorize(pulp::Scalar::new(), op);
+                    pulp::Simd::vectorize(pulp::Scalar::new(), Dispatched(op));
                 }
                 (bits(&xs), bits(&vs))
             };
