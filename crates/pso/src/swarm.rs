@@ -271,33 +271,13 @@ fn move_within(
     match k.random {
         RandomCoefficients::PerDimension => draw_blocks(n, stream, |range, draws| {
             let r = |j: usize| split_uniforms(draws[j]);
-            move_drawn(x, v, pbest, write, gbest, bounds, k, range, r);
+            move_block(x, v, pbest, write, gbest, bounds, k, range, r);
         }),
         RandomCoefficients::PerParticle => {
             let (r1, r2) = uniform_pair(stream);
-            move_drawn(x, v, pbest, write, gbest, bounds, k, 0..n, |_| (r1, r2));
+            move_block(x, v, pbest, write, gbest, bounds, k, 0..n, |_| (r1, r2));
         }
     }
-}
-
-/// [`move_block`], writing the current position into the `pbest` row if `write`.
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn move_drawn(
-    x: &mut [f64],
-    v: &mut [f64],
-    pbest: &mut [f64],
-    write: bool,
-    gbest: &[f64],
-    limits: impl Limits,
-    k: MoveCoefficients,
-    range: Range<usize>,
-    r: impl Fn(usize) -> (f64, f64),
-) {
-    // A bit mask rather than a branch: whether a particle's last evaluation improved on its
-    // best is a coin toss in early rounds, which no predictor learns.
-    let take_x = if write { u64::MAX } else { 0 };
-    move_block(x, v, pbest, take_x, gbest, limits, k, range, r);
 }
 
 /// The moves of a whole swarm whose random numbers are already drawn (`pairs[i]` is particle
@@ -363,12 +343,12 @@ impl<'a> RowsOp<'a> for MoveRows<'a> {
             let (write, g, k) = (std::mem::take(fresh), self.gbest, self.k);
             match k.random {
                 RandomCoefficients::PerParticle => {
-                    move_drawn(x, v, p, write, g, limits, k, 0..d, |_| (r1, r2));
+                    move_block(x, v, p, write, g, limits, k, 0..d, |_| (r1, r2));
                 }
                 RandomCoefficients::PerDimension => {
                     let row = &row[..d];
                     let r = |j: usize| split_uniforms(row[j]);
-                    move_drawn(x, v, p, write, g, limits, k, 0..d, r);
+                    move_block(x, v, p, write, g, limits, k, 0..d, r);
                 }
             }
         }
@@ -400,22 +380,24 @@ impl<'a> RowsOp<'a> for PlaceRows<'a> {
 }
 
 /// The arithmetic of a move over dimensions `range`; `r(j)` gives `(r1, r2)` for the `j`-th
-/// dimension of the range. `take_x` all ones: `Pbest_i` is the current position, to be stored
-/// in the `pbest` row (`p − x` is then `+0`, as reading the row back would give); all zeros:
-/// the row stands.
+/// dimension of the range. `write`: `Pbest_i` is the current position, to be stored in the
+/// `pbest` row as the move goes (`p − x` is then `+0`, as reading the row back would give).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn move_block(
     x: &mut [f64],
     v: &mut [f64],
     pbest: &mut [f64],
-    take_x: u64,
+    write: bool,
     gbest: &[f64],
     bounds: impl Limits,
     k: MoveCoefficients,
     range: Range<usize>,
     r: impl Fn(usize) -> (f64, f64),
 ) {
+    // A bit mask rather than a branch per dimension (whether a particle's last evaluation
+    // improved on its best is a coin toss in early rounds).
+    let take_x = if write { u64::MAX } else { 0 };
     let len = range.len();
     let x = &mut x[range.clone()];
     let v = &mut v[range.clone()];
