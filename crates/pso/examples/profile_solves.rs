@@ -17,7 +17,9 @@ use pso::{Pso, PsoOptions, RandomCoefficients};
 
 fn main() -> Result<(), pso::PsoError> {
     let args: Vec<String> = std::env::args().collect();
-    let solves: u64 = args.get(1).map_or(400, |s| s.parse().expect("SOLVES: a count"));
+    let solves: u64 = args
+        .get(1)
+        .map_or(400, |s| s.parse().expect("SOLVES: a count"));
     let free = match args.get(2).map(String::as_str) {
         None | Some("sphere") => false,
         Some("free") => true,
