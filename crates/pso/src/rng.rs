@@ -70,8 +70,8 @@ pub(crate) fn particle_stream(seed: u64, index: usize) -> Stream {
 /// AVX2, four streams step side by side in 4-wide integer vectors, in under half the
 /// instructions.
 pub(crate) fn fill_rows(streams: &mut [Stream], rows: &mut [u64]) {
-    if streams.is_empty() {
-        return;
+    if streams.is_empty() || rows.len() < streams.len() {
+        return; // nothing to draw (every particle warm-started, or zero-length rows)
     }
     let d = rows.len() / streams.len();
     #[cfg(target_arch = "x86_64")]
