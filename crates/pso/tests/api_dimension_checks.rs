@@ -237,6 +237,32 @@ fn a_warm_start_at_the_optimum_returns_the_optimum() {
 }
 
 #[test]
+fn a_swarm_of_warm_starts_only_solves_in_every_mode() {
+    // No particle is drawn at random: the first round evaluates exactly the warm starts.
+    let f = |x: &[f64]| x.iter().map(|v| (v - 1.0) * (v - 1.0)).sum::<f64>();
+    let starts: Vec<[f64; 3]> = (0..6).map(|i| [i as f64 - 2.0; 3]).collect();
+    let starts: Vec<&[f64]> = starts.iter().map(|s| &s[..]).collect();
+    for (update, parallel) in [
+        (GbestUpdate::Synchronous, false),
+        (GbestUpdate::Synchronous, true),
+        (GbestUpdate::Sequential, false),
+    ] {
+        let options = PsoOptions {
+            particles: 6,
+            iterations: 4,
+            gbest_update: update,
+            parallel,
+            ..PsoOptions::default()
+        };
+        let mut pso = Pso::new(&[-5.0; 3], &[5.0; 3], options).expect("valid");
+        let s = pso.minimize(&f, &starts, 3).expect("solve");
+        // The warm start at (1, 1, 1) is the optimum, and the result can only match it.
+        assert_eq!(s.history[0].to_bits(), 0.0f64.to_bits(), "{update:?} {parallel}");
+        assert_eq!(s.best_position, [1.0; 3], "{update:?} {parallel}");
+    }
+}
+
+#[test]
 fn a_warm_start_outside_the_box_is_clamped() {
     let mut pso = Pso::new(
         &[0.0; 2],
