@@ -257,7 +257,11 @@ fn a_swarm_of_warm_starts_only_solves_in_every_mode() {
         let mut pso = Pso::new(&[-5.0; 3], &[5.0; 3], options).expect("valid");
         let s = pso.minimize(&f, &starts, 3).expect("solve");
         // The warm start at (1, 1, 1) is the optimum, and the result can only match it.
-        assert_eq!(s.history[0].to_bits(), 0.0f64.to_bits(), "{update:?} {parallel}");
+        assert_eq!(
+            s.history[0].to_bits(),
+            0.0f64.to_bits(),
+            "{update:?} {parallel}"
+        );
         assert_eq!(s.best_position, [1.0; 3], "{update:?} {parallel}");
     }
 }
