@@ -108,39 +108,203 @@ impl pulp::WithSimd for FillRowsV3<'_> {
 
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _: S) {
-        use pulp::u64x4;
         let (simd, d) = (self.simd, self.d);
-        let rotl23 =
-            |x| simd.or_u64x4(simd.shl_const_u64x4::<23>(x), simd.shr_const_u64x4::<41>(x));
-        let rotl45 =
-            |x| simd.or_u64x4(simd.shl_const_u64x4::<45>(x), simd.shr_const_u64x4::<19>(x));
-        let mut groups = self.streams.chunks_exact_mut(4);
+        let mut groups = self.streams.as_chunks_mut::<4>().0.iter_mut();
         let mut blocks = self.rows.chunks_exact_mut(4 * d);
         for (g, block) in (&mut groups).zip(&mut blocks) {
-            let word = |w: usize| u64x4(g[0].s[w], g[1].s[w], g[2].s[w], g[3].s[w]);
-            let [mut s0, mut s1, mut s2, mut s3] = [word(0), word(1), word(2), word(3)];
+            let mut lanes = Lanes::load(simd, g);
             let (r0, rest) = block.split_at_mut(d);
             let (r1, rest) = rest.split_at_mut(d);
             let (r2, r3) = rest.split_at_mut(d);
-            let (r0, r1, r2, r3) = (&mut r0[..d], &mut r1[..d], &mut r2[..d], &mut r3[..d]);
-            for j in 0..d {
-                let sum = simd.wrapping_add_u64x4(s0, s3);
-                let u64x4(a, b, c, e) = simd.wrapping_add_u64x4(rotl23(sum), s0);
-                (r0[j], r1[j], r2[j], r3[j]) = (a, b, c, e);
-                let t = simd.shl_const_u64x4::<17>(s1);
-                s2 = simd.xor_u64x4(s2, s0);
-                s3 = simd.xor_u64x4(s3, s1);
-                s1 = simd.xor_u64x4(s1, s2);
-                s0 = simd.xor_u64x4(s0, s3);
-                s2 = simd.xor_u64x4(s2, t);
-                s3 = rotl45(s3);
-            }
-            for (k, stream) in g.iter_mut().enumerate() {
-                let lane = |v: u64x4| [v.0, v.1, v.2, v.3][k];
-                stream.s = [lane(s0), lane(s1), lane(s2), lane(s3)];
+            let mut rows = [r0, r1, r2, r3];
+            lanes.rows(simd, d, |j, u| {
+                for (row, u) in rows.iter_mut().zip(u) {
+                    row[j..j + 4].copy_from_slice(&u);
+                }
+            });
+            lanes.last(simd, d, |j, u| {
+                for (row, u) in rows.iter_mut().zip(u) {
+                    row[j] = u;
+                }
+            });
+            lanes.store(simd, g);
+        }
+        let done = 4 * (self.streams.len() / 4);
+        let rest = &mut self.streams[done..];
+        fill_rows_one_by_one(rest, blocks.into_remainder(), d);
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+pub(crate) use lanes::Lanes;
+
+/// Four streams stepped side by side in AVX2 registers.
+#[cfg(target_arch = "x86_64")]
+mod lanes {
+    use core::arch::x86_64::__m256i;
+
+    use pulp::{cast, u64x4, x86::V3};
+
+    use super::{GOLDEN_GAMMA, Stream};
+
+    /// A group of four streams: lane `k` of `s[w]` is word `w` of stream `k`'s state.
+    #[derive(Clone, Copy)]
+    pub(crate) struct Lanes {
+        s: [u64x4; 4],
+    }
+
+    impl Lanes {
+        /// The group `g`, side by side.
+        #[inline(always)]
+        pub(crate) fn load(simd: V3, g: &[Stream; 4]) -> Self {
+            Self {
+                s: transpose(simd, g.each_ref().map(|s| cast(s.s))),
             }
         }
-        fill_rows_one_by_one(groups.into_remainder(), blocks.into_remainder(), d);
+
+        /// Writes the group back, one stream per element of `g`.
+        #[inline(always)]
+        pub(crate) fn store(self, simd: V3, g: &mut [Stream; 4]) {
+            for (stream, s) in g.iter_mut().zip(transpose(simd, self.s)) {
+                stream.s = cast(s);
+            }
+        }
+
+        /// The streams of particles `first..first + 4` of a solve seeded with `seed`: the same
+        /// states as [`particle_stream`](super::particle_stream) gives each.
+        #[inline(always)]
+        pub(crate) fn seeded(simd: V3, seed: u64, first: usize) -> Self {
+            let first = first as u64;
+            let index = u64x4(
+                first,
+                first.wrapping_add(1),
+                first.wrapping_add(2),
+                first.wrapping_add(3),
+            );
+            let key = splitmix64(
+                simd,
+                simd.xor_u64x4(simd.splat_u64x4(seed), splitmix64(simd, index)),
+            );
+            // SplitMix64 the generator from `key`, as `particle_stream` expands it.
+            // (`key + k·γ` modulo 2⁶⁴, `γ` added `k` times.)
+            let gamma = simd.splat_u64x4(GOLDEN_GAMMA);
+            let w0 = key;
+            let w1 = simd.wrapping_add_u64x4(w0, gamma);
+            let w2 = simd.wrapping_add_u64x4(w1, gamma);
+            let w3 = simd.wrapping_add_u64x4(w2, gamma);
+            Self {
+                s: [
+                    splitmix64(simd, w0),
+                    splitmix64(simd, w1),
+                    splitmix64(simd, w2),
+                    splitmix64(simd, w3),
+                ],
+            }
+        }
+
+        /// The next output of each stream, advancing them.
+        #[inline(always)]
+        pub(crate) fn next(&mut self, simd: V3) -> u64x4 {
+            let [s0, s1, s2, s3] = &mut self.s;
+            let sum = simd.wrapping_add_u64x4(*s0, *s3);
+            let result = simd.wrapping_add_u64x4(rotate_left::<23, 41>(simd, sum), *s0);
+            let t = simd.shl_const_u64x4::<17>(*s1);
+            *s2 = simd.xor_u64x4(*s2, *s0);
+            *s3 = simd.xor_u64x4(*s3, *s1);
+            *s1 = simd.xor_u64x4(*s1, *s2);
+            *s0 = simd.xor_u64x4(*s0, *s3);
+            *s2 = simd.xor_u64x4(*s2, t);
+            *s3 = rotate_left::<45, 19>(simd, *s3);
+            result
+        }
+
+        /// Draws `d` numbers from each stream, four at a time: `f(j, rows)` receives row `k`
+        /// = stream `k`'s draws `j..j + 4`, for `j = 0, 4, …` while `j + 4 ≤ d`. The rest are
+        /// left to [`last`](Self::last).
+        #[inline(always)]
+        pub(crate) fn rows(&mut self, simd: V3, d: usize, mut f: impl FnMut(usize, [[u64; 4]; 4])) {
+            for j in (0..d / 4).map(|b| 4 * b) {
+                let steps = [
+                    self.next(simd),
+                    self.next(simd),
+                    self.next(simd),
+                    self.next(simd),
+                ];
+                f(j, transpose(simd, steps).map(cast));
+            }
+        }
+
+        /// The draws [`rows`](Self::rows) leaves: `f(j, draws)` with stream `k`'s draw `j` in
+        /// `draws[k]`, for `j` from `4·⌊d/4⌋` to `d − 1`.
+        #[inline(always)]
+        pub(crate) fn last(&mut self, simd: V3, d: usize, mut f: impl FnMut(usize, [u64; 4])) {
+            for j in 4 * (d / 4)..d {
+                f(j, cast(self.next(simd)));
+            }
+        }
+    }
+
+    /// `(x << L) | (x >> R)`, `R = 64 − L` (AVX2 has no 64-bit rotate).
+    #[inline(always)]
+    fn rotate_left<const L: i32, const R: i32>(simd: V3, x: u64x4) -> u64x4 {
+        simd.or_u64x4(simd.shl_const_u64x4::<L>(x), simd.shr_const_u64x4::<R>(x))
+    }
+
+    /// [`super::splitmix64`] in each lane.
+    #[inline(always)]
+    fn splitmix64(simd: V3, z: u64x4) -> u64x4 {
+        let z = simd.wrapping_add_u64x4(z, simd.splat_u64x4(GOLDEN_GAMMA));
+        let z = mul(
+            simd,
+            simd.xor_u64x4(z, simd.shr_const_u64x4::<30>(z)),
+            0xBF58_476D_1CE4_E5B9,
+        );
+        let z = mul(
+            simd,
+            simd.xor_u64x4(z, simd.shr_const_u64x4::<27>(z)),
+            0x94D0_49BB_1331_11EB,
+        );
+        simd.xor_u64x4(z, simd.shr_const_u64x4::<31>(z))
+    }
+
+    /// `z · c` modulo 2⁶⁴ in each lane, from 32 × 32 → 64-bit products (AVX2 has no 64-bit
+    /// multiply): `lo(z)·lo(c) + (hi(z)·lo(c) + lo(z)·hi(c)) · 2³²`.
+    #[inline(always)]
+    fn mul(simd: V3, z: u64x4, c: u64) -> u64x4 {
+        let (lo, hi) = (simd.splat_u64x4(c & 0xFFFF_FFFF), simd.splat_u64x4(c >> 32));
+        let cross = simd.wrapping_add_u64x4(
+            product(simd, simd.shr_const_u64x4::<32>(z), lo),
+            product(simd, z, hi),
+        );
+        simd.wrapping_add_u64x4(product(simd, z, lo), simd.shl_const_u64x4::<32>(cross))
+    }
+
+    /// The 64-bit products of the low 32 bits of each lane.
+    #[inline(always)]
+    fn product(simd: V3, a: u64x4, b: u64x4) -> u64x4 {
+        cast(simd.avx2._mm256_mul_epu32(cast(a), cast(b)))
+    }
+
+    /// The 4 × 4 transpose: lane `k` of row `r` to lane `r` of row `k`.
+    #[inline(always)]
+    fn transpose(simd: V3, rows: [u64x4; 4]) -> [u64x4; 4] {
+        let avx2 = simd.avx2;
+        let [a, b, c, d]: [__m256i; 4] = rows.map(cast);
+        let (ab_even, ab_odd) = (
+            avx2._mm256_unpacklo_epi64(a, b),
+            avx2._mm256_unpackhi_epi64(a, b),
+        );
+        let (cd_even, cd_odd) = (
+            avx2._mm256_unpacklo_epi64(c, d),
+            avx2._mm256_unpackhi_epi64(c, d),
+        );
+        [
+            avx2._mm256_permute2x128_si256::<0x20>(ab_even, cd_even),
+            avx2._mm256_permute2x128_si256::<0x20>(ab_odd, cd_odd),
+            avx2._mm256_permute2x128_si256::<0x31>(ab_even, cd_even),
+            avx2._mm256_permute2x128_si256::<0x31>(ab_odd, cd_odd),
+        ]
+        .map(cast)
     }
 }
 

@@ -11,6 +11,8 @@ use rayon::prelude::*;
 
 use crate::objective::sanitize;
 use crate::options::{GbestUpdate, PsoOptions, RandomCoefficients};
+#[cfg(target_arch = "x86_64")]
+use crate::rng::Lanes;
 use crate::rng::{Stream, fill_rows, particle_stream, split_uniforms, uniform_pair};
 use crate::{BatchObjective, Objective, PsoError};
 
@@ -355,29 +357,122 @@ impl<'a> RowsOp<'a> for MoveRows<'a> {
     }
 }
 
-/// The initial positions and velocities of particles whose draws are made (row `i` of `draws`
-/// for rows `i` of `x` and `v`), dispatched as [`MoveRows`] is.
-struct PlaceRows<'a> {
+/// Algorithm 2 line 2 for particles `first..` (none of them warm-started), four at a time
+/// with AVX2: their streams are seeded side by side ([`Lanes::seeded`]), and each four draws
+/// of four particles are transposed into four rows of four dimensions, whose arithmetic is
+/// then that of [`place`] on four dimensions at once. The same numbers as [`start_particle`]
+/// for each (the last `n mod 4` particles are started by it).
+#[cfg(target_arch = "x86_64")]
+struct DrawRows<'a> {
+    simd: pulp::x86::V3,
     x: &'a mut [f64],
     v: &'a mut [f64],
-    draws: &'a [u64],
+    streams: &'a mut [Stream],
     bounds: &'a Bounds,
+    seed: u64,
+    first: usize,
 }
 
-impl<'a> RowsOp<'a> for PlaceRows<'a> {
-    fn bounds(&self) -> &'a Bounds {
-        self.bounds
-    }
+#[cfg(target_arch = "x86_64")]
+impl pulp::WithSimd for DrawRows<'_> {
+    type Output = ();
 
     #[inline(always)]
-    fn run(self, limits: impl Limits) {
-        let d = self.bounds.lower.len();
-        let rows = self.x.chunks_exact_mut(d).zip(self.v.chunks_exact_mut(d));
-        for ((x, v), draws) in rows.zip(self.draws.chunks_exact(d)) {
-            place(x, v, limits, draws);
+    fn with_simd<S: pulp::Simd>(self, _: S) {
+        let bounds = self.bounds;
+        match bounds.same {
+            Some(limit) => self.run(Same(limit)),
+            None => self.run(PerDim::of(bounds)),
         }
     }
 }
+
+#[cfg(target_arch = "x86_64")]
+impl DrawRows<'_> {
+    #[inline(always)]
+    fn run(self, limits: impl Limits) {
+        let (simd, d) = (self.simd, self.bounds.lower.len());
+        let mut groups = self.streams.as_chunks_mut::<4>().0.iter_mut();
+        let mut xs = self.x.chunks_exact_mut(4 * d);
+        let mut vs = self.v.chunks_exact_mut(4 * d);
+        for (g, (group, (x, v))) in (&mut groups).zip((&mut xs).zip(&mut vs)).enumerate() {
+            let mut lanes = Lanes::seeded(simd, self.seed, self.first + 4 * g);
+            let (mut x, mut v) = (rows4(x, d), rows4(v, d));
+            lanes.rows(simd, d, |j, draws| {
+                let l = limits.range(j..j + 4);
+                for ((x, v), u) in x.iter_mut().zip(&mut v).zip(draws) {
+                    place4(simd, &mut x[j..j + 4], &mut v[j..j + 4], l, u);
+                }
+            });
+            lanes.last(simd, d, |j, draws| {
+                let l = limits.range(j..j + 1);
+                for ((x, v), u) in x.iter_mut().zip(&mut v).zip(draws) {
+                    place(&mut x[j..=j], &mut v[j..=j], l, &[u]);
+                }
+            });
+            lanes.store(simd, group);
+        }
+        let done = 4 * (self.streams.len() / 4);
+        let rows = xs.into_remainder().chunks_exact_mut(d);
+        let rest = rows.zip(vs.into_remainder().chunks_exact_mut(d));
+        for (i, ((x, v), stream)) in rest.zip(&mut self.streams[done..]).enumerate() {
+            *stream = particle_stream(self.seed, self.first + done + i);
+            initial_draw(x, v, self.bounds, stream);
+        }
+    }
+}
+
+/// The four rows of `block` (`4 × d` numbers).
+#[inline(always)]
+fn rows4(block: &mut [f64], d: usize) -> [&mut [f64]; 4] {
+    let (r0, rest) = block.split_at_mut(d);
+    let (r1, rest) = rest.split_at_mut(d);
+    let (r2, r3) = rest.split_at_mut(d);
+    [r0, r1, r2, &mut r3[..d]]
+}
+
+/// [`place`] on four dimensions at once with AVX2: the same numbers, lane by lane.
+///
+/// The uniforms are made without a conversion instruction: a 32-bit half `h` placed in the
+/// low mantissa bits of `2²⁰` reads as `2²⁰ + h·2⁻³²`, and subtracting `2²⁰` leaves exactly
+/// `a = h·2⁻³²`, which is what [`split_uniforms`] gives; in `2²¹` it reads as `2²¹ + 2c`, and
+/// subtracting `2²¹ + 1` leaves exactly `2c − 1` (both subtractions are exact by Sterbenz's
+/// lemma: the operands are within a factor of two). Four vector operations for both uniforms
+/// instead of thirteen: this loop is bound by the three vector ports.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn place4(simd: pulp::x86::V3, x: &mut [f64], v: &mut [f64], limits: impl Limits, draws: [u64; 4]) {
+    use core::arch::x86_64::{__m256d, __m256i};
+    use pulp::{cast, f64x4};
+    let (avx, avx2) = (simd.avx, simd.avx2);
+    let [l0, l1, l2, l3] = [limits.at(0), limits.at(1), limits.at(2), limits.at(3)];
+    let lo: __m256d = cast(f64x4(l0.lo, l1.lo, l2.lo, l3.lo));
+    let hi: __m256d = cast(f64x4(l0.hi, l1.hi, l2.hi, l3.hi));
+    let width: __m256d = cast(f64x4(l0.width, l1.width, l2.width, l3.width));
+    let vmax: __m256d = cast(f64x4(l0.vmax, l1.vmax, l2.vmax, l3.vmax));
+    let splat = |x: f64| -> __m256d { cast(simd.splat_f64x4(x)) };
+    let draws: __m256i = cast(draws);
+    // The high 32 bits of each lane from the exponent's word: 0b1010_1010 picks odd dwords.
+    let in_exponent = |h: __m256i, e: f64| -> __m256d {
+        let e: __m256i = cast(simd.splat_f64x4(e));
+        cast(avx2._mm256_blend_epi32::<0b1010_1010>(h, e))
+    };
+    let high = avx2._mm256_srli_epi64::<32>(draws);
+    let a = avx._mm256_sub_pd(in_exponent(high, TWO_POW_20), splat(TWO_POW_20));
+    let two_c = in_exponent(draws, 2.0 * TWO_POW_20);
+    let two_c_minus_one = avx._mm256_sub_pd(two_c, splat(2.0 * TWO_POW_20 + 1.0));
+    // `clamp(lo + width·a, lo, hi)`: `max(lo, ·)` and `min(hi, ·)` with the bound first are
+    // exactly `if · < lo { lo } else { · }` and `if · > hi { hi } else { · }`, signed zeros included.
+    let at = avx._mm256_add_pd(lo, avx._mm256_mul_pd(width, a));
+    let xs: f64x4 = cast(avx._mm256_min_pd(hi, avx._mm256_max_pd(lo, at)));
+    let vs: f64x4 = cast(avx._mm256_mul_pd(vmax, two_c_minus_one));
+    x[..4].copy_from_slice(&cast::<_, [f64; 4]>(xs));
+    v[..4].copy_from_slice(&cast::<_, [f64; 4]>(vs));
+}
+
+/// `2²⁰`, the exponent [`place4`] reads a 32-bit half in.
+#[cfg(target_arch = "x86_64")]
+const TWO_POW_20: f64 = 1_048_576.0;
 
 /// The arithmetic of a move over dimensions `range`; `r(j)` gives `(r1, r2)` for the `j`-th
 /// dimension of the range. `write`: `Pbest_i` is the current position, to be stored in the
@@ -819,22 +914,33 @@ impl Pso {
     /// numbers as [`start_particle`] for each.
     fn start_all(&mut self, start: Start<'_>) {
         let (d, b) = (self.dim, &self.bounds);
-        let rows = self.x.chunks_exact_mut(d).zip(self.v.chunks_exact_mut(d));
-        for (i, ((x, v), stream)) in rows.zip(&mut self.streams).enumerate() {
-            *stream = particle_stream(start.seed, i);
-            if let Some(w) = start.warm_starts.get(i) {
-                place_warm(x, v, w, b);
-            }
-        }
         let warm = start.warm_starts.len();
-        let drawn = warm * d..;
-        fill_rows(&mut self.streams[warm..], &mut self.draws[drawn.clone()]);
-        dispatch(PlaceRows {
-            x: &mut self.x[drawn.clone()],
-            v: &mut self.v[drawn.clone()],
-            draws: &self.draws[drawn],
-            bounds: b,
-        });
+        let rows = self.x.chunks_exact_mut(d).zip(self.v.chunks_exact_mut(d));
+        for (i, ((x, v), stream)) in rows.zip(&mut self.streams).enumerate().take(warm) {
+            *stream = particle_stream(start.seed, i);
+            place_warm(x, v, start.warm_starts[i], b);
+        }
+        let (x, v) = (&mut self.x[warm * d..], &mut self.v[warm * d..]);
+        let streams = &mut self.streams[warm..];
+        #[cfg(target_arch = "x86_64")]
+        if let Some(simd) = pulp::x86::V3::try_new() {
+            let (seed, first) = (start.seed, warm);
+            let op = DrawRows {
+                simd,
+                x,
+                v,
+                streams,
+                bounds: b,
+                seed,
+                first,
+            };
+            return pulp::Simd::vectorize(simd, op);
+        }
+        let rows = x.chunks_exact_mut(d).zip(v.chunks_exact_mut(d));
+        for (i, ((x, v), stream)) in rows.zip(streams).enumerate() {
+            *stream = particle_stream(start.seed, warm + i);
+            initial_draw(x, v, b, stream);
+        }
     }
 
     /// Algorithm 2 line 10 / 19 for a whole round: `Gbest` from the personal bests (the lowest
@@ -1129,31 +1235,34 @@ mod tests {
                 assert_eq!(rows(true), alone);
                 assert_eq!(rows(false), alone);
             }
-            // Initial draws: one particle at a time from its stream, and all rows at once.
+            // Initial draws of particles 2..2 + n: one particle at a time from its stream, and
+            // four at a time (two groups of four, a last particle alone; each row two blocks
+            // of four dimensions and three left over).
+            let (seed, first) = (8, 2);
             let (mut x, mut v) = (vec![0.0; n * d], vec![0.0; n * d]);
-            for (i, mut s) in streams.clone().into_iter().enumerate() {
+            let mut alone = streams.clone();
+            for (i, s) in alone.iter_mut().enumerate() {
                 let r = i * d..(i + 1) * d;
-                initial_draw(&mut x[r.clone()], &mut v[r], &bounds, &mut s);
+                *s = particle_stream(seed, first + i);
+                initial_draw(&mut x[r.clone()], &mut v[r], &bounds, s);
             }
-            let mut draws = vec![0; n * d];
-            fill_rows(&mut streams.clone(), &mut draws);
-            let place = |widest: bool| {
-                let (mut xs, mut vs) = (vec![0.0; n * d], vec![0.0; n * d]);
-                let op = PlaceRows {
+            #[cfg(target_arch = "x86_64")]
+            if let Some(simd) = pulp::x86::V3::try_new() {
+                let (mut xs, mut vs, mut together) =
+                    (vec![0.0; n * d], vec![0.0; n * d], streams.clone());
+                let op = DrawRows {
+                    simd,
                     x: &mut xs,
                     v: &mut vs,
-                    draws: &draws,
+                    streams: &mut together,
                     bounds: &bounds,
+                    seed,
+                    first,
                 };
-                if widest {
-                    dispatch(op);
-                } else {
-                    pulp::Simd::vectorize(pulp::Scalar::new(), Dispatched(op));
-                }
-                (bits(&xs), bits(&vs))
-            };
-            assert_eq!(place(true), (bits(&x), bits(&v)));
-            assert_eq!(place(false), (bits(&x), bits(&v)));
+                pulp::Simd::vectorize(simd, op);
+                assert_eq!((bits(&xs), bits(&vs)), (bits(&x), bits(&v)));
+                assert_eq!(together, alone);
+            }
         }
     }
 }
