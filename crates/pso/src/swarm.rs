@@ -490,21 +490,25 @@ fn move_block(
     range: Range<usize>,
     r: impl Fn(usize) -> (f64, f64),
 ) {
-    // A bit mask rather than a branch per dimension (whether a particle's last evaluation
-    // improved on its best is a coin toss in early rounds).
-    let take_x = if write { u64::MAX } else { 0 };
     let len = range.len();
     let x = &mut x[range.clone()];
     let v = &mut v[range.clone()];
     let (p, g) = (&mut pbest[range.clone()], &gbest[range.clone()]);
     let limits = bounds.range(range);
     let (x, v, p, g) = (&mut x[..len], &mut v[..len], &mut p[..len], &g[..len]);
+    // `write` is the same for the whole loop, which the compiler compiles twice: one branch per
+    // particle. With `write`, `Pbest_i` is `x_i`, so the pull towards it, `c1·r1·(p − x)`, is
+    // exactly `+0` (`x` is finite and `c1·r1 ≥ 0`) and is not computed.
     for j in 0..len {
         let (r1, r2) = r(j);
         let xj = x[j];
-        let pj = f64::from_bits((xj.to_bits() & take_x) | (p[j].to_bits() & !take_x));
-        p[j] = pj;
-        let vj = k.w * v[j] + k.c1 * r1 * (pj - xj) + k.c2 * r2 * (g[j] - xj);
+        let toward_pbest = if write {
+            p[j] = xj;
+            0.0
+        } else {
+            k.c1 * r1 * (p[j] - xj)
+        };
+        let vj = k.w * v[j] + toward_pbest + k.c2 * r2 * (g[j] - xj);
         let l = limits.at(j);
         let vj = clamp(vj, l.vmin, l.vmax);
         v[j] = vj;
