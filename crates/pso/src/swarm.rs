@@ -594,6 +594,40 @@ fn update_pbest(cost: f64, pbest_cost: &mut f64, fresh: &mut bool, first: bool) 
     *fresh |= better;
 }
 
+/// The first index of the lowest of `costs` (none NaN) and that cost, if it is below `bound`:
+/// what a scan that takes each cost below the best so far gives.
+///
+/// Four scans side by side, over indices `≡ k (mod 4)`; each keeps its earliest lowest, and
+/// the earliest of the lowest of those is the answer. One scan is a chain of dependent
+/// compares through the whole swarm; four independent ones run four times as fast, and the
+/// compiler packs them into vector instructions.
+#[inline]
+fn first_minimum_below(costs: &[f64], bound: f64) -> Option<(usize, f64)> {
+    const NONE: usize = usize::MAX;
+    let (mut best, mut at) = ([bound; 4], [NONE; 4]);
+    let (chunks, rest) = costs.as_chunks::<4>();
+    for (i, chunk) in chunks.iter().enumerate() {
+        for k in 0..4 {
+            let below = chunk[k] < best[k];
+            best[k] = if below { chunk[k] } else { best[k] };
+            at[k] = if below { 4 * i + k } else { at[k] };
+        }
+    }
+    for (k, &c) in rest.iter().enumerate() {
+        if c < best[k] {
+            (best[k], at[k]) = (c, 4 * chunks.len() + k);
+        }
+    }
+    let mut answer = None::<(usize, f64)>;
+    for (i, c) in at.into_iter().zip(best) {
+        let earlier_or_lower = |(j, b): (usize, f64)| c < b || (c == b && i < j);
+        if i != NONE && answer.is_none_or(earlier_or_lower) {
+            answer = Some((i, c));
+        }
+    }
+    answer
+}
+
 /// Where a solve starts: its seed and the caller's warm starts (already checked).
 #[derive(Clone, Copy)]
 struct Start<'a> {
@@ -951,19 +985,13 @@ impl Pso {
     /// index wins ties, so the choice does not depend on evaluation order). In round 1 it is
     /// set outright, to particle 0 if every cost is `+∞`.
     fn update_gbest_from_all(&mut self, first: bool) {
-        let mut best = first.then_some(0);
-        let mut best_cost = if first {
-            self.pbest_cost[0]
+        let c0 = self.pbest_cost[0];
+        let best = if first {
+            Some(first_minimum_below(&self.pbest_cost, c0).unwrap_or((0, c0)))
         } else {
-            self.gbest_cost
+            first_minimum_below(&self.pbest_cost, self.gbest_cost)
         };
-        for (i, &c) in self.pbest_cost.iter().enumerate() {
-            if c < best_cost {
-                best_cost = c;
-                best = Some(i);
-            }
-        }
-        if let Some(i) = best {
+        if let Some((i, best_cost)) = best {
             let d = self.dim;
             let rows = if self.fresh[i] { &self.x } else { &self.pbest };
             self.gbest.copy_from_slice(&rows[i * d..(i + 1) * d]);
@@ -1169,6 +1197,41 @@ mod tests {
     }
 
     type Rows = (Vec<u64>, Vec<u64>, Vec<u64>, Vec<bool>);
+
+    /// The scan `first_minimum_below` stands for.
+    fn scan(costs: &[f64], bound: f64) -> Option<(usize, f64)> {
+        let mut best = None;
+        let mut best_cost = bound;
+        for (i, &c) in costs.iter().enumerate() {
+            if c < best_cost {
+                (best, best_cost) = (Some(i), c);
+            }
+        }
+        best.map(|i| (i, best_cost))
+    }
+
+    #[test]
+    fn four_scans_find_what_one_scan_finds() {
+        // Few distinct values, so that ties are common, and +∞ (a cost that was NaN).
+        let values = [3.0, 1.0, -0.0, 1.0, f64::INFINITY, -0.5, 0.0, -0.5];
+        let mut s = particle_stream(99, 0);
+        for n in 1..=23 {
+            for _ in 0..200 {
+                let costs: Vec<f64> = (0..n)
+                    .map(|_| values[(s.next_u64() % 8) as usize])
+                    .collect();
+                for bound in [f64::INFINITY, 1.0, -0.5, -1.0, costs[0]] {
+                    let got = first_minimum_below(&costs, bound);
+                    assert_eq!(got, scan(&costs, bound), "{costs:?} below {bound}");
+                }
+            }
+        }
+        assert_eq!(first_minimum_below(&[], 1.0), None);
+        assert_eq!(
+            first_minimum_below(&[f64::INFINITY; 5], f64::INFINITY),
+            None
+        );
+    }
 
     /// The dispatched moves and draws give the same bits in baseline code as in the widest
     /// instructions the processor has (on a processor without AVX2 both are baseline), and the
