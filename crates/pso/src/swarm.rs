@@ -620,8 +620,8 @@ fn first_minimum_below(costs: &[f64], bound: f64) -> Option<(usize, f64)> {
     }
     let mut answer = None::<(usize, f64)>;
     for (i, c) in at.into_iter().zip(best) {
-        // Lower, or as low (neither below the other: no cost is NaN) and earlier.
-        let earlier_or_lower = |(j, b): (usize, f64)| c < b || (!(b < c) && i < j);
+        // Lower, or as low and earlier.
+        let earlier_or_lower = |(j, b): (usize, f64)| c < b || (c <= b && i < j);
         if i != NONE && answer.is_none_or(earlier_or_lower) {
             answer = Some((i, c));
         }
