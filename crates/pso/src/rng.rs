@@ -93,6 +93,56 @@ fn fill_rows_one_by_one(streams: &mut [Stream], rows: &mut [u64], d: usize) {
     }
 }
 
+/// `pairs[i] = [r1, r2]`, the next [`uniform_pair`] of `streams[i]`; four streams side by side
+/// where the processor has AVX2 (the `(r1, r2)` of a round of moves with `r` per particle).
+pub(crate) fn fill_pairs(streams: &mut [Stream], pairs: &mut [[f64; 2]]) {
+    #[cfg(target_arch = "x86_64")]
+    if let Some(simd) = pulp::x86::V3::try_new() {
+        return pulp::Simd::vectorize(
+            simd,
+            FillPairsV3 {
+                simd,
+                streams,
+                pairs,
+            },
+        );
+    }
+    fill_pairs_one_by_one(streams, pairs);
+}
+
+fn fill_pairs_one_by_one(streams: &mut [Stream], pairs: &mut [[f64; 2]]) {
+    for (stream, pair) in streams.iter_mut().zip(pairs) {
+        let (r1, r2) = uniform_pair(stream);
+        *pair = [r1, r2];
+    }
+}
+
+/// [`fill_pairs`] with AVX2.
+#[cfg(target_arch = "x86_64")]
+struct FillPairsV3<'a> {
+    simd: pulp::x86::V3,
+    streams: &'a mut [Stream],
+    pairs: &'a mut [[f64; 2]],
+}
+
+#[cfg(target_arch = "x86_64")]
+impl pulp::WithSimd for FillPairsV3<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) {
+        let simd = self.simd;
+        let (groups, rest) = self.streams.as_chunks_mut::<4>();
+        let (quads, last) = self.pairs.as_chunks_mut::<4>();
+        for (g, quad) in groups.iter_mut().zip(quads.iter_mut()) {
+            let mut lanes = Lanes::load(simd, g);
+            *quad = lanes::pairs(simd, lanes.next(simd));
+            lanes.store(simd, g);
+        }
+        fill_pairs_one_by_one(rest, last);
+    }
+}
+
 /// [`fill_rows`] with AVX2: lane `k` of each vector is stream `k` of a group of four.
 #[cfg(target_arch = "x86_64")]
 struct FillRowsV3<'a> {
@@ -136,12 +186,12 @@ impl pulp::WithSimd for FillRowsV3<'_> {
 }
 
 #[cfg(target_arch = "x86_64")]
-pub(crate) use lanes::Lanes;
+pub(crate) use lanes::{Lanes, TWO_POW_20, uniforms, with_exponent};
 
 /// Four streams stepped side by side in AVX2 registers.
 #[cfg(target_arch = "x86_64")]
 mod lanes {
-    use core::arch::x86_64::__m256i;
+    use core::arch::x86_64::{__m256d, __m256i};
 
     use pulp::{cast, u64x4, x86::V3};
 
@@ -242,6 +292,48 @@ mod lanes {
                 f(j, cast(self.next(simd)));
             }
         }
+    }
+
+    /// The double whose high 32 bits are those of `e` and whose low 32 bits are those of each
+    /// lane of `bits`: for `e = 2ᵏ` with `k ≥ 0` and a low half `h`, `2ᵏ + h·2ᵏ⁻⁵²`.
+    #[inline(always)]
+    pub(crate) fn with_exponent(simd: V3, bits: u64x4, e: f64) -> __m256d {
+        let e: __m256i = cast(simd.splat_f64x4(e));
+        // 0b1010_1010 takes the odd (high) 32-bit words from `e`.
+        cast(simd.avx2._mm256_blend_epi32::<0b1010_1010>(cast(bits), e))
+    }
+
+    /// `2²⁰`: a 32-bit half `h` in its low mantissa bits reads as `2²⁰ + h·2⁻³²`.
+    pub(crate) const TWO_POW_20: f64 = 1_048_576.0;
+
+    /// [`split_uniforms`](super::split_uniforms) of each lane, `(r1, r2)`: `(2²⁰ + h·2⁻³²) − 2²⁰`
+    /// is exactly `h·2⁻³²` (Sterbenz's lemma: the operands are within a factor of two), without
+    /// a conversion instruction.
+    #[inline(always)]
+    pub(crate) fn uniforms(simd: V3, u: u64x4) -> (__m256d, __m256d) {
+        let avx = simd.avx;
+        let offset: __m256d = cast(simd.splat_f64x4(TWO_POW_20));
+        let high = with_exponent(simd, simd.shr_const_u64x4::<32>(u), TWO_POW_20);
+        let low = with_exponent(simd, u, TWO_POW_20);
+        (
+            avx._mm256_sub_pd(high, offset),
+            avx._mm256_sub_pd(low, offset),
+        )
+    }
+
+    /// The four streams' `[r1, r2]` from one draw `u` each.
+    #[inline(always)]
+    pub(crate) fn pairs(simd: V3, u: u64x4) -> [[f64; 2]; 4] {
+        let avx = simd.avx;
+        let (r1, r2) = uniforms(simd, u);
+        // [r1₀ r2₀ r1₂ r2₂] and [r1₁ r2₁ r1₃ r2₃], then their 128-bit halves in order.
+        let (even, odd) = (
+            avx._mm256_unpacklo_pd(r1, r2),
+            avx._mm256_unpackhi_pd(r1, r2),
+        );
+        let first: [[f64; 2]; 2] = cast(avx._mm256_permute2f128_pd::<0x20>(even, odd));
+        let second: [[f64; 2]; 2] = cast(avx._mm256_permute2f128_pd::<0x31>(even, odd));
+        [first[0], first[1], second[0], second[1]]
     }
 
     /// `(x << L) | (x >> R)`, `R = 64 − L` (AVX2 has no 64-bit rotate).
@@ -360,6 +452,32 @@ mod tests {
             }
         }
         assert_eq!(together, alone);
+    }
+
+    #[test]
+    fn pairs_are_each_streams_own_uniform_pairs() {
+        // 7 streams: one group of four side by side, three one by one; three rounds.
+        let streams: Vec<Stream> = (0..7).map(|i| particle_stream(12, i)).collect();
+        let (mut together, mut alone) = (streams.clone(), streams);
+        let mut pairs = vec![[0.0; 2]; 7];
+        for _ in 0..3 {
+            fill_pairs(&mut together, &mut pairs);
+            for (stream, pair) in alone.iter_mut().zip(&pairs) {
+                let (r1, r2) = uniform_pair(stream);
+                assert_eq!(pair.map(f64::to_bits), [r1.to_bits(), r2.to_bits()]);
+            }
+        }
+        assert_eq!(together, alone);
+        // The extremes of both halves.
+        #[cfg(target_arch = "x86_64")]
+        if let Some(simd) = pulp::x86::V3::try_new() {
+            let u = [0, u64::MAX, 0xFFFF_FFFF, 0xFFFF_FFFF_0000_0000];
+            let got = simd.vectorize(|| lanes::pairs(simd, pulp::cast(u)));
+            for (pair, u) in got.into_iter().zip(u) {
+                let (r1, r2) = split_uniforms(u);
+                assert_eq!(pair.map(f64::to_bits), [r1.to_bits(), r2.to_bits()]);
+            }
+        }
     }
 
     #[test]

@@ -12,8 +12,8 @@ use rayon::prelude::*;
 use crate::objective::sanitize;
 use crate::options::{GbestUpdate, PsoOptions, RandomCoefficients};
 #[cfg(target_arch = "x86_64")]
-use crate::rng::Lanes;
-use crate::rng::{Stream, fill_rows, particle_stream, split_uniforms, uniform_pair};
+use crate::rng::{Lanes, TWO_POW_20, uniforms, with_exponent};
+use crate::rng::{Stream, fill_pairs, fill_rows, particle_stream, split_uniforms, uniform_pair};
 use crate::{BatchObjective, Objective, PsoError};
 
 /// Why a solve stopped.
@@ -297,7 +297,7 @@ struct MoveRows<'a> {
     gbest: &'a [f64],
     bounds: &'a Bounds,
     k: MoveCoefficients,
-    pairs: &'a [(f64, f64)],
+    pairs: &'a [[f64; 2]],
     draws: &'a [u64],
 }
 
@@ -341,7 +341,7 @@ impl<'a> RowsOp<'a> for MoveRows<'a> {
         let rows = self.x.chunks_exact_mut(d).zip(self.v.chunks_exact_mut(d));
         let bests = self.pbest.chunks_exact_mut(d).zip(self.fresh.iter_mut());
         let draws = self.pairs.iter().zip(self.draws.chunks_exact(d));
-        for (((x, v), (p, fresh)), (&(r1, r2), row)) in rows.zip(bests).zip(draws) {
+        for (((x, v), (p, fresh)), (&[r1, r2], row)) in rows.zip(bests).zip(draws) {
             let (write, g, k) = (std::mem::take(fresh), self.gbest, self.k);
             match k.random {
                 RandomCoefficients::PerParticle => {
@@ -437,42 +437,35 @@ fn rows4(block: &mut [f64], d: usize) -> [&mut [f64]; 4] {
 /// low mantissa bits of `2²⁰` reads as `2²⁰ + h·2⁻³²`, and subtracting `2²⁰` leaves exactly
 /// `a = h·2⁻³²`, which is what [`split_uniforms`] gives; in `2²¹` it reads as `2²¹ + 2c`, and
 /// subtracting `2²¹ + 1` leaves exactly `2c − 1` (both subtractions are exact by Sterbenz's
-/// lemma: the operands are within a factor of two). Four vector operations for both uniforms
+/// lemma: the operands are within a factor of two). Five vector operations for both uniforms
 /// instead of thirteen: this loop is bound by the three vector ports.
 #[cfg(target_arch = "x86_64")]
 #[inline(always)]
 fn place4(simd: pulp::x86::V3, x: &mut [f64], v: &mut [f64], limits: impl Limits, draws: [u64; 4]) {
-    use core::arch::x86_64::{__m256d, __m256i};
+    use core::arch::x86_64::__m256d;
     use pulp::{cast, f64x4};
-    let (avx, avx2) = (simd.avx, simd.avx2);
+    let avx = simd.avx;
     let [l0, l1, l2, l3] = [limits.at(0), limits.at(1), limits.at(2), limits.at(3)];
     let lo: __m256d = cast(f64x4(l0.lo, l1.lo, l2.lo, l3.lo));
     let hi: __m256d = cast(f64x4(l0.hi, l1.hi, l2.hi, l3.hi));
     let width: __m256d = cast(f64x4(l0.width, l1.width, l2.width, l3.width));
     let vmax: __m256d = cast(f64x4(l0.vmax, l1.vmax, l2.vmax, l3.vmax));
     let splat = |x: f64| -> __m256d { cast(simd.splat_f64x4(x)) };
-    let draws: __m256i = cast(draws);
-    // The high 32 bits of each lane from the exponent's word: 0b1010_1010 picks odd dwords.
-    let in_exponent = |h: __m256i, e: f64| -> __m256d {
-        let e: __m256i = cast(simd.splat_f64x4(e));
-        cast(avx2._mm256_blend_epi32::<0b1010_1010>(h, e))
-    };
-    let high = avx2._mm256_srli_epi64::<32>(draws);
-    let a = avx._mm256_sub_pd(in_exponent(high, TWO_POW_20), splat(TWO_POW_20));
-    let two_c = in_exponent(draws, 2.0 * TWO_POW_20);
+    let draws: pulp::u64x4 = cast(draws);
+    let a = uniforms(simd, draws).0;
+    // In `2²¹` a low half reads as `2²¹ + 2c`; `− (2²¹ + 1)` leaves exactly `2c − 1`.
+    let two_c = with_exponent(simd, draws, 2.0 * TWO_POW_20);
     let two_c_minus_one = avx._mm256_sub_pd(two_c, splat(2.0 * TWO_POW_20 + 1.0));
-    // `clamp(lo + width·a, lo, hi)`: `max(lo, ·)` and `min(hi, ·)` with the bound first are
-    // exactly `if · < lo { lo } else { · }` and `if · > hi { hi } else { · }`, signed zeros included.
+    // `clamp(lo + width·a, lo, hi)`. `lo + width·a` is never below `lo` (`width·a ≥ 0`; and
+    // for `lo = −0` the sum is `+0`, which the clamp keeps too), so only `hi` can clamp it:
+    // `min(hi, ·)` with the bound first is exactly `if · > hi { hi } else { · }`, signed zeros
+    // included.
     let at = avx._mm256_add_pd(lo, avx._mm256_mul_pd(width, a));
-    let xs: f64x4 = cast(avx._mm256_min_pd(hi, avx._mm256_max_pd(lo, at)));
+    let xs: f64x4 = cast(avx._mm256_min_pd(hi, at));
     let vs: f64x4 = cast(avx._mm256_mul_pd(vmax, two_c_minus_one));
     x[..4].copy_from_slice(&cast::<_, [f64; 4]>(xs));
     v[..4].copy_from_slice(&cast::<_, [f64; 4]>(vs));
 }
-
-/// `2²⁰`, the exponent [`place4`] reads a 32-bit half in.
-#[cfg(target_arch = "x86_64")]
-const TWO_POW_20: f64 = 1_048_576.0;
 
 /// The arithmetic of a move over dimensions `range`; `r(j)` gives `(r1, r2)` for the `j`-th
 /// dimension of the range. `write`: `Pbest_i` is the current position, to be stored in the
@@ -735,7 +728,7 @@ pub struct Pso {
     /// arithmetic is dispatched ([`MoveRows`], [`PlaceRows`]).
     draws: Vec<u64>,
     /// Each particle's `(r1, r2)` for a round of serial moves, likewise.
-    pairs: Vec<(f64, f64)>,
+    pairs: Vec<[f64; 2]>,
     solution: Solution,
 }
 
@@ -763,7 +756,7 @@ impl Pso {
             gbest_cost: f64::INFINITY,
             streams: (0..n).map(|i| particle_stream(0, i)).collect(),
             draws: vec![0; n * dim],
-            pairs: vec![(0.0, 0.0); n],
+            pairs: vec![[0.0; 2]; n],
             solution: Solution {
                 best_position: vec![0.0; dim],
                 best_cost: f64::INFINITY,
@@ -842,7 +835,7 @@ impl Pso {
         self.cost.resize(n, f64::INFINITY);
         self.streams.resize_with(n, || particle_stream(0, 0));
         self.draws.resize(n * d, 0);
-        self.pairs.resize(n, (0.0, 0.0));
+        self.pairs.resize(n, [0.0; 2]);
         let h = &mut self.solution.history;
         h.reserve(options.iterations.saturating_sub(h.len()));
         self.bounds.derive(options.velocity_limit);
@@ -1015,11 +1008,7 @@ impl Pso {
     fn move_all(&mut self, nc: usize) {
         let k = self.coefficients(nc);
         match k.random {
-            RandomCoefficients::PerParticle => {
-                for (pair, stream) in self.pairs.iter_mut().zip(&mut self.streams) {
-                    *pair = uniform_pair(stream);
-                }
-            }
+            RandomCoefficients::PerParticle => fill_pairs(&mut self.streams, &mut self.pairs),
             RandomCoefficients::PerDimension => fill_rows(&mut self.streams, &mut self.draws),
         }
         dispatch(MoveRows {
@@ -1268,15 +1257,10 @@ mod tests {
                 }
                 let alone: Rows = (bits(&x), bits(&v), bits(&p), f);
                 // The whole swarm, its numbers drawn first as `move_all` draws them.
-                let (mut pairs, mut draws) = (vec![(0.0, 0.0); n], vec![0; n * d]);
+                let (mut pairs, mut draws) = (vec![[0.0; 2]; n], vec![0; n * d]);
                 let mut own = streams.clone();
                 match random {
-                    RandomCoefficients::PerParticle => {
-                        pairs
-                            .iter_mut()
-                            .zip(&mut own)
-                            .for_each(|(r, s)| *r = uniform_pair(s));
-                    }
+                    RandomCoefficients::PerParticle => fill_pairs(&mut own, &mut pairs),
                     RandomCoefficients::PerDimension => fill_rows(&mut own, &mut draws),
                 }
                 let rows = |widest: bool| -> Rows {
