@@ -724,8 +724,8 @@ pub struct Pso {
     gbest: Vec<f64>,
     gbest_cost: f64,
     streams: Vec<Stream>,
-    /// Draws made for a round of serial starts or moves (`particles × dim`), before their
-    /// arithmetic is dispatched ([`MoveRows`], [`PlaceRows`]).
+    /// Draws made for a round of serial moves with `r` per dimension (`particles × dim`),
+    /// before their arithmetic is dispatched ([`MoveRows`]).
     draws: Vec<u64>,
     /// Each particle's `(r1, r2)` for a round of serial moves, likewise.
     pairs: Vec<[f64; 2]>,
@@ -942,7 +942,7 @@ impl Pso {
     }
 
     /// Algorithm 2 line 2 for every particle at once (the paths that evaluate whole rounds):
-    /// the streams and draws first, then the arithmetic, dispatched ([`PlaceRows`]). The same
+    /// the warm starts, then the drawn particles four at a time ([`DrawRows`]). The same
     /// numbers as [`start_particle`] for each.
     fn start_all(&mut self, start: Start<'_>) {
         let (d, b) = (self.dim, &self.bounds);
