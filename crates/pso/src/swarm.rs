@@ -592,34 +592,90 @@ fn update_pbest(cost: f64, pbest_cost: &mut f64, fresh: &mut bool, first: bool) 
 ///
 /// Four scans side by side, over indices `≡ k (mod 4)`; each keeps its earliest lowest, and
 /// the earliest of the lowest of those is the answer. One scan is a chain of dependent
-/// compares through the whole swarm; four independent ones run four times as fast, and the
-/// compiler packs them into vector instructions.
+/// compares through the whole swarm; four independent ones run four times as fast, and with
+/// AVX2 they are one compare and two selects per four costs.
 #[inline]
 fn first_minimum_below(costs: &[f64], bound: f64) -> Option<(usize, f64)> {
-    const NONE: usize = usize::MAX;
-    let (mut best, mut at) = ([bound; 4], [NONE; 4]);
     let (chunks, rest) = costs.as_chunks::<4>();
-    for (i, chunk) in chunks.iter().enumerate() {
-        for k in 0..4 {
-            let below = chunk[k] < best[k];
-            best[k] = if below { chunk[k] } else { best[k] };
-            at[k] = if below { 4 * i + k } else { at[k] };
-        }
-    }
+    #[cfg(target_arch = "x86_64")]
+    let (mut best, mut at) = match pulp::x86::V3::try_new() {
+        Some(simd) => pulp::Simd::vectorize(
+            simd,
+            FourScans {
+                simd,
+                chunks,
+                bound,
+            },
+        ),
+        None => four_scans(chunks, bound),
+    };
+    #[cfg(not(target_arch = "x86_64"))]
+    let (mut best, mut at) = four_scans(chunks, bound);
     for (k, &c) in rest.iter().enumerate() {
         if c < best[k] {
-            (best[k], at[k]) = (c, 4 * chunks.len() + k);
+            (best[k], at[k]) = (c, (4 * chunks.len() + k) as u64);
         }
     }
     let mut answer = None::<(usize, f64)>;
     for (i, c) in at.into_iter().zip(best) {
+        let i = i as usize;
         // Lower, or as low and earlier.
         let earlier_or_lower = |(j, b): (usize, f64)| c < b || (c <= b && i < j);
-        if i != NONE && answer.is_none_or(earlier_or_lower) {
+        if i != NO_INDEX && answer.is_none_or(earlier_or_lower) {
             answer = Some((i, c));
         }
     }
     answer
+}
+
+/// No cost below the bound yet.
+const NO_INDEX: usize = usize::MAX;
+
+/// The four scans of [`first_minimum_below`] over whole chunks: each scan's lowest cost and its
+/// index (`NO_INDEX` if none is below `bound`).
+#[inline(always)]
+fn four_scans(chunks: &[[f64; 4]], bound: f64) -> ([f64; 4], [u64; 4]) {
+    let (mut best, mut at) = ([bound; 4], [NO_INDEX as u64; 4]);
+    for (i, chunk) in chunks.iter().enumerate() {
+        for k in 0..4 {
+            let below = chunk[k] < best[k];
+            best[k] = if below { chunk[k] } else { best[k] };
+            at[k] = if below { (4 * i + k) as u64 } else { at[k] };
+        }
+    }
+    (best, at)
+}
+
+/// [`four_scans`] in AVX2 registers.
+#[cfg(target_arch = "x86_64")]
+struct FourScans<'a> {
+    simd: pulp::x86::V3,
+    chunks: &'a [[f64; 4]],
+    bound: f64,
+}
+
+#[cfg(target_arch = "x86_64")]
+impl pulp::WithSimd for FourScans<'_> {
+    type Output = ([f64; 4], [u64; 4]);
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) -> Self::Output {
+        use pulp::{cast, u64x4};
+        let simd = self.simd;
+        let (mut best, mut at) = (
+            simd.splat_f64x4(self.bound),
+            simd.splat_u64x4(NO_INDEX as u64),
+        );
+        let (mut index, four) = (u64x4(0, 1, 2, 3), simd.splat_u64x4(4));
+        for chunk in self.chunks {
+            let c = cast(*chunk);
+            let below = simd.cmp_lt_f64x4(c, best);
+            best = simd.select_f64x4(below, c, best);
+            at = simd.select_u64x4(below, index, at);
+            index = simd.wrapping_add_u64x4(index, four);
+        }
+        (cast(best), cast(at))
+    }
 }
 
 /// Where a solve starts: its seed and the caller's warm starts (already checked).
@@ -1213,6 +1269,24 @@ mod tests {
                 for bound in [f64::INFINITY, 1.0, -0.5, -1.0, costs[0]] {
                     let got = first_minimum_below(&costs, bound);
                     assert_eq!(got, scan(&costs, bound), "{costs:?} below {bound}");
+                    // The scalar scans (no AVX2) give the AVX2 ones' lanes.
+                    #[cfg(target_arch = "x86_64")]
+                    if let Some(simd) = pulp::x86::V3::try_new() {
+                        let chunks = costs.as_chunks::<4>().0;
+                        let wide = pulp::Simd::vectorize(
+                            simd,
+                            FourScans {
+                                simd,
+                                chunks,
+                                bound,
+                            },
+                        );
+                        let (best, at) = four_scans(chunks, bound);
+                        assert_eq!(
+                            (best.map(f64::to_bits), at),
+                            (wide.0.map(f64::to_bits), wide.1)
+                        );
+                    }
                 }
             }
         }
