@@ -13,10 +13,10 @@
 //! per particle update and as a fraction of the objective's time, then criterion measures the
 //! solves with throughput in evaluations per second. The *replay* evaluates exactly the points
 //! the same solves evaluated, in the same order, with nothing else in between: what the solves
-//! would cost if the optimiser were free. Solve and replay batches alternate, and the overhead
-//! is the median over pairs of adjacent batches, so both halves of a pair see the same machine;
-//! a batch's points stay within L2 ([`POINTS_BYTES`]), as the solver's swarm does. (Timing the
-//! objective on other points misleads:
+//! would cost if the optimiser were free. Solve and replay batches alternate and each keeps its
+//! fastest, so both see the same machine, and a batch's points stay within L2
+//! ([`POINTS_BYTES`]), as the solver's swarm does. (Timing the objective on other points
+//! misleads:
 //! Rastrigin's `cos` costs more on a fresh random swarm than near its optimum, and a
 //! latency-bound objective leaves the processor room to run the optimiser's own work in its
 //! shadow, which only a replay of the same sequence accounts for.) Sphere (a few ns) leaves
@@ -109,20 +109,20 @@ impl Objective for Recorder<'_> {
     }
 }
 
-/// Batches per measurement: solve and replay batches alternate.
+/// Batches per measurement: solve and replay batches alternate, and each keeps its fastest.
 const BATCHES: usize = 31;
 
 /// At most this many bytes of recorded points per batch (but at least one solve's): the replay
 /// must read its points from the same cache level as the solver reads its swarm. With 4.5 MB of
-/// points (the 80 solves per batch this bench first used) the replay streamed them from the
-/// shared L3 cache, which made the overhead swing from −9 % to +15 % between runs and often
-/// come out negative; with the points in L2 the same measurement is stable to ±2 %.
+/// points (the 80 solves per batch this bench first used; 11 MB in a scratch harness) the
+/// replay streamed them from the shared L3 cache: the synthetic overhead swung between −9 % and
+/// +15 % from run to run and often came out negative. With the points in L2 the same build
+/// gave 10.6–10.9 % in six runs on a quiet machine.
 const POINTS_BYTES: usize = 512 * 1024;
 
-/// Wall time per solve of [`BATCHES`] alternating batches of `reps` solves with seeds
-/// `0..reps` and of their replays (the same points through the objective alone), as
-/// `(solve, replay)` pairs.
-fn solve_and_replay(pso: &mut Pso, objective: &dyn Objective, reps: usize) -> Vec<(f64, f64)> {
+/// Wall time of one solve and of its replay (the same points through the objective alone),
+/// each the fastest of [`BATCHES`] alternating batches of `reps` solves with seeds `0..reps`.
+fn solve_and_replay(pso: &mut Pso, objective: &dyn Objective, reps: usize) -> (f64, f64) {
     let recorder = Recorder {
         objective,
         points: Mutex::new(Vec::new()),
@@ -131,27 +131,23 @@ fn solve_and_replay(pso: &mut Pso, objective: &dyn Objective, reps: usize) -> Ve
         black_box(pso.minimize(&recorder, &[], seed as u64).ok());
     }
     let points = recorder.points.into_inner().unwrap_or_default();
-    let per_solve = |d: Duration| d.as_secs_f64() / reps as f64;
-    (0..BATCHES)
-        .map(|_| {
-            let start = Instant::now();
-            for seed in 0..reps {
-                black_box(pso.minimize(objective, &[], seed as u64).ok());
-            }
-            let solve = per_solve(start.elapsed());
-            let start = Instant::now();
-            for row in points.chunks_exact(D) {
-                black_box(objective.cost(black_box(row)));
-            }
-            (solve, per_solve(start.elapsed()))
-        })
-        .collect()
-}
-
-/// The median of `values` (reordering them).
-fn median(values: &mut [f64]) -> f64 {
-    values.sort_by(f64::total_cmp);
-    values[values.len() / 2]
+    let (mut solve, mut replay) = (Duration::MAX, Duration::MAX);
+    for _ in 0..BATCHES {
+        let start = Instant::now();
+        for seed in 0..reps {
+            black_box(pso.minimize(objective, &[], seed as u64).ok());
+        }
+        solve = solve.min(start.elapsed());
+        let start = Instant::now();
+        for row in points.chunks_exact(D) {
+            black_box(objective.cost(black_box(row)));
+        }
+        replay = replay.min(start.elapsed());
+    }
+    (
+        solve.as_secs_f64() / reps as f64,
+        replay.as_secs_f64() / reps as f64,
+    )
 }
 
 fn overhead_report(objectives: &[(&str, &dyn Objective)]) {
@@ -204,33 +200,18 @@ fn overhead_report(objectives: &[(&str, &dyn Objective)]) {
                 let mut pso = Pso::new(&[-5.12; D], &[5.12; D], options).expect("valid options");
                 let evals = (pso.options().particles * iterations) as f64;
                 let reps = (POINTS_BYTES / (evals as usize * D * 8)).max(1);
-                // (t_obj, t_solve, overhead per update, overhead / t_obj) per repeat: the
-                // medians over its batches, the overhead that of each solve batch less the
-                // replay batch run right after it (a slow spell of the machine then shows in
-                // both halves of a pair, and the median discards pairs it split).
+                // (t_obj, t_solve, overhead per update, overhead / t_obj) per repeat.
                 let mut rows: Vec<[f64; 4]> = (0..REPEATS)
                     .map(|_| {
-                        let batches = solve_and_replay(&mut pso, *objective, reps);
-                        let ideal = |replay: f64| {
-                            if parallel {
-                                replay / threads as f64
-                            } else {
-                                replay
-                            }
+                        let (t, replay) = solve_and_replay(&mut pso, *objective, reps);
+                        let t_obj = replay / evals;
+                        let ideal = if parallel {
+                            replay / threads as f64
+                        } else {
+                            replay
                         };
-                        let mut replays: Vec<f64> = batches.iter().map(|b| b.1).collect();
-                        let mut solves: Vec<f64> = batches.iter().map(|b| b.0).collect();
-                        let mut overheads: Vec<f64> =
-                            batches.iter().map(|&(s, r)| s - ideal(r)).collect();
-                        let mut fractions: Vec<f64> =
-                            batches.iter().map(|&(s, r)| (s - ideal(r)) / r).collect();
-                        let t_obj = median(&mut replays) / evals;
-                        [
-                            t_obj,
-                            median(&mut solves),
-                            median(&mut overheads) / evals,
-                            median(&mut fractions),
-                        ]
+                        let overhead = (t - ideal) / evals;
+                        [t_obj, t, overhead, overhead / t_obj]
                     })
                     .collect();
                 let median_and_range = |rows: &mut [[f64; 4]], k: usize| {
