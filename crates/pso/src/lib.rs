@@ -27,11 +27,11 @@
 //! - **Non-finite costs** (NaN, ±∞) are read as `+∞` ([`objective::sanitize`]).
 //! - **Randomness**: one Xoshiro256++ stream per particle, seeded from `(seed, particle)`, so
 //!   results are bit-identical for any thread count (see `src/rng.rs`).
-//! - **Speed**: the serial synchronous and batch paths draw a round's random numbers first and
-//!   then run the round's moves (or initial draws) compiled for AVX2 where the processor has it,
-//!   chosen at run time; the streams step four at a time in integer vectors. Every path gives
-//!   the same bits (no fused multiply-add is ever formed), so results do not depend on the
-//!   processor either.
+//! - **Speed**: where the processor has AVX2 (chosen at run time), the serial paths seed and
+//!   draw the initial swarm four particles at a time in integer vectors, and the synchronous
+//!   and batch paths draw a round's `r1`, `r2` the same way and then run the round's moves
+//!   compiled for AVX2. Every path gives the same bits (no fused multiply-add is ever formed,
+//!   and the vector uniforms are exact), so results do not depend on the processor either.
 //!
 //! The [`Pso`] workspace is allocated once and reused; a solve allocates nothing.
 //!
