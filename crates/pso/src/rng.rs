@@ -163,10 +163,7 @@ impl pulp::WithSimd for FillRowsV3<'_> {
         let mut blocks = self.rows.chunks_exact_mut(4 * d);
         for (g, block) in (&mut groups).zip(&mut blocks) {
             let mut lanes = Lanes::load(simd, g);
-            let (r0, rest) = block.split_at_mut(d);
-            let (r1, rest) = rest.split_at_mut(d);
-            let (r2, r3) = rest.split_at_mut(d);
-            let mut rows = [r0, r1, r2, r3];
+            let mut rows = rows4(block, d);
             lanes.rows(simd, d, |j, u| {
                 for (row, u) in rows.iter_mut().zip(u) {
                     row[j..j + 4].copy_from_slice(&u);
@@ -183,6 +180,16 @@ impl pulp::WithSimd for FillRowsV3<'_> {
         let rest = &mut self.streams[done..];
         fill_rows_one_by_one(rest, blocks.into_remainder(), d);
     }
+}
+
+/// The four rows of `block` (`4 × d` elements).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+pub(crate) fn rows4<T>(block: &mut [T], d: usize) -> [&mut [T]; 4] {
+    let (r0, rest) = block.split_at_mut(d);
+    let (r1, rest) = rest.split_at_mut(d);
+    let (r2, r3) = rest.split_at_mut(d);
+    [r0, r1, r2, &mut r3[..d]]
 }
 
 #[cfg(target_arch = "x86_64")]

@@ -12,7 +12,7 @@ use rayon::prelude::*;
 use crate::objective::sanitize;
 use crate::options::{GbestUpdate, PsoOptions, RandomCoefficients};
 #[cfg(target_arch = "x86_64")]
-use crate::rng::{Lanes, TWO_POW_20, uniforms, with_exponent};
+use crate::rng::{Lanes, TWO_POW_20, rows4, uniforms, with_exponent};
 use crate::rng::{Stream, fill_pairs, fill_rows, particle_stream, split_uniforms, uniform_pair};
 use crate::{BatchObjective, Objective, PsoError};
 
@@ -420,15 +420,6 @@ impl DrawRows<'_> {
             initial_draw(x, v, self.bounds, stream);
         }
     }
-}
-
-/// The four rows of `block` (`4 × d` numbers).
-#[inline(always)]
-fn rows4(block: &mut [f64], d: usize) -> [&mut [f64]; 4] {
-    let (r0, rest) = block.split_at_mut(d);
-    let (r1, rest) = rest.split_at_mut(d);
-    let (r2, r3) = rest.split_at_mut(d);
-    [r0, r1, r2, &mut r3[..d]]
 }
 
 /// [`place`] on four dimensions at once with AVX2: the same numbers, lane by lane.
