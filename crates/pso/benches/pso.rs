@@ -23,30 +23,17 @@
 //! almost nothing to hide behind: its row is the optimiser's own cost.
 
 use std::hint::black_box;
-use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use criterion::{BenchmarkId, Criterion, Throughput};
 use pso::test_functions::{rastrigin, sphere};
 use pso::{GbestUpdate, Objective, Pso, PsoOptions, RandomCoefficients};
 
+#[path = "support/overhead.rs"]
+mod overhead;
+use overhead::{Chain, solve_and_replay};
+
 const D: usize = 28;
-
-/// ≈ 200 ns of work that the compiler cannot elide or vectorise away: a dependent chain of
-/// `steps` add-multiply pairs over `x` (a few ns per step, so the calibration is fine-grained).
-struct Synthetic {
-    steps: usize,
-}
-
-impl Objective for Synthetic {
-    fn cost(&self, x: &[f64]) -> f64 {
-        let mut acc = 0.0;
-        for &v in x.iter().cycle().take(black_box(self.steps)) {
-            acc = (acc + v) * 0.999_999_9;
-        }
-        acc * acc
-    }
-}
 
 /// Mean time of one `objective` call over `points` (for calibrating the synthetic objective:
 /// every position a real 50 × 100 solve evaluated). Fastest of 20 passes.
@@ -65,8 +52,8 @@ fn objective_time<O: Objective + ?Sized>(objective: &O, points: &[f64]) -> Durat
 
 /// Steps for 200 ns ± 3 %, refined until there (at most 10 rounds; a short chain runs faster
 /// per step than a long one, so one extrapolation from a long probe undershoots).
-fn calibrate(points: &[f64]) -> Synthetic {
-    let mut synthetic = Synthetic { steps: 2000 };
+fn calibrate(points: &[f64]) -> Chain {
+    let mut synthetic = Chain { steps: 2000 };
     for _ in 0..10 {
         let t = objective_time(&synthetic, points).as_secs_f64();
         if (t / 200e-9 - 1.0).abs() <= 0.03 {
@@ -94,21 +81,6 @@ fn options(iterations: usize, parallel: bool, update: GbestUpdate) -> PsoOptions
 const PER_DIMENSION: RandomCoefficients = RandomCoefficients::PerDimension;
 const PER_PARTICLE: RandomCoefficients = RandomCoefficients::PerParticle;
 
-/// Every point the objective is asked for, in order.
-struct Recorder<'a> {
-    objective: &'a dyn Objective,
-    points: Mutex<Vec<f64>>,
-}
-
-impl Objective for Recorder<'_> {
-    fn cost(&self, x: &[f64]) -> f64 {
-        if let Ok(mut points) = self.points.lock() {
-            points.extend_from_slice(x);
-        }
-        self.objective.cost(x)
-    }
-}
-
 /// Batches per measurement: solve and replay batches alternate, and each keeps its fastest.
 const BATCHES: usize = 31;
 
@@ -119,36 +91,6 @@ const BATCHES: usize = 31;
 /// +15 % from run to run and often came out negative. With the points in L2 the same build
 /// gave 10.6–10.9 % in six runs on a quiet machine.
 const POINTS_BYTES: usize = 512 * 1024;
-
-/// Wall time of one solve and of its replay (the same points through the objective alone),
-/// each the fastest of [`BATCHES`] alternating batches of `reps` solves with seeds `0..reps`.
-fn solve_and_replay(pso: &mut Pso, objective: &dyn Objective, reps: usize) -> (f64, f64) {
-    let recorder = Recorder {
-        objective,
-        points: Mutex::new(Vec::new()),
-    };
-    for seed in 0..reps {
-        black_box(pso.minimize(&recorder, &[], seed as u64).ok());
-    }
-    let points = recorder.points.into_inner().unwrap_or_default();
-    let (mut solve, mut replay) = (Duration::MAX, Duration::MAX);
-    for _ in 0..BATCHES {
-        let start = Instant::now();
-        for seed in 0..reps {
-            black_box(pso.minimize(objective, &[], seed as u64).ok());
-        }
-        solve = solve.min(start.elapsed());
-        let start = Instant::now();
-        for row in points.chunks_exact(D) {
-            black_box(objective.cost(black_box(row)));
-        }
-        replay = replay.min(start.elapsed());
-    }
-    (
-        solve.as_secs_f64() / reps as f64,
-        replay.as_secs_f64() / reps as f64,
-    )
-}
 
 fn overhead_report(objectives: &[(&str, &dyn Objective)]) {
     let threads = rayon::current_num_threads();
@@ -203,7 +145,7 @@ fn overhead_report(objectives: &[(&str, &dyn Objective)]) {
                 // (t_obj, t_solve, overhead per update, overhead / t_obj) per repeat.
                 let mut rows: Vec<[f64; 4]> = (0..REPEATS)
                     .map(|_| {
-                        let (t, replay) = solve_and_replay(&mut pso, *objective, reps);
+                        let (t, replay) = solve_and_replay(&mut pso, *objective, reps, BATCHES);
                         let t_obj = replay / evals;
                         let ideal = if parallel {
                             replay / threads as f64

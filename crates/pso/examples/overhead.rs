@@ -15,43 +15,11 @@
 //! median over 7 repeats of `fastest solve batch − fastest replay batch` (15 alternating
 //! batches each), per particle update and as a fraction of the replay's time per evaluation.
 
-use std::hint::black_box;
-use std::sync::Mutex;
-use std::time::{Duration, Instant};
-
 use pso::{Objective, Pso, PsoOptions};
 
-const D: usize = 28;
-
-/// A dependent chain of `steps` add-multiply pairs over `x` (the bench's synthetic objective).
-struct Chain {
-    steps: usize,
-}
-
-impl Objective for Chain {
-    fn cost(&self, x: &[f64]) -> f64 {
-        let mut acc = 0.0;
-        for &v in x.iter().cycle().take(black_box(self.steps)) {
-            acc = (acc + v) * 0.999_999_9;
-        }
-        acc * acc
-    }
-}
-
-/// Every point the objective is asked for, in order.
-struct Recorder<'a> {
-    objective: &'a dyn Objective,
-    points: Mutex<Vec<f64>>,
-}
-
-impl Objective for Recorder<'_> {
-    fn cost(&self, x: &[f64]) -> f64 {
-        if let Ok(mut points) = self.points.lock() {
-            points.extend_from_slice(x);
-        }
-        self.objective.cost(x)
-    }
-}
+#[path = "../benches/support/overhead.rs"]
+mod overhead;
+use overhead::{Chain, solve_and_replay};
 
 fn main() -> Result<(), pso::PsoError> {
     let args: Vec<String> = std::env::args().collect();
@@ -64,34 +32,15 @@ fn main() -> Result<(), pso::PsoError> {
     let chain = Chain {
         steps: arg(1, 163, "STEPS"),
     };
-    let solves = arg(2, 8, "SOLVES").max(1) as u64;
+    let solves = arg(2, 8, "SOLVES").max(1);
     let objective: &dyn Objective = &chain;
-    let mut pso = Pso::new(&[-5.12; D], &[5.12; D], PsoOptions::default())?;
-    let recorder = Recorder {
-        objective,
-        points: Mutex::new(Vec::new()),
-    };
-    for seed in 0..solves {
-        pso.minimize(&recorder, &[], seed)?;
-    }
-    let points = recorder.points.into_inner().unwrap_or_default();
-    let updates = (points.len() / D) as f64;
+    let options = PsoOptions::default();
+    let updates = (options.particles * options.iterations) as f64;
+    let mut pso = Pso::new(&[-5.12; 28], &[5.12; 28], options)?;
     let mut repeats: Vec<(f64, f64)> = (0..7)
         .map(|_| {
-            let (mut solve, mut replay) = (Duration::MAX, Duration::MAX);
-            for _ in 0..15 {
-                let start = Instant::now();
-                for seed in 0..solves {
-                    black_box(pso.minimize(objective, &[], black_box(seed)).ok());
-                }
-                solve = solve.min(start.elapsed());
-                let start = Instant::now();
-                for row in points.chunks_exact(D) {
-                    black_box(objective.cost(black_box(row)));
-                }
-                replay = replay.min(start.elapsed());
-            }
-            let per_update = |t: Duration| t.as_secs_f64() * 1e9 / updates;
+            let (solve, replay) = solve_and_replay(&mut pso, objective, solves, 15);
+            let per_update = |t: f64| t * 1e9 / updates;
             (per_update(solve) - per_update(replay), per_update(replay))
         })
         .collect();
