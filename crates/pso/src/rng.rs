@@ -68,21 +68,32 @@ pub(crate) fn particle_stream(seed: u64, index: usize) -> Stream {
 /// Fills row `i` of `rows` (`rows.len() / streams.len()` numbers each) with the next outputs of
 /// `streams[i]`: the same numbers as drawing them stream by stream. Where the processor has
 /// AVX2, four streams step side by side in 4-wide integer vectors, in under half the
-/// instructions.
+/// instructions (with AVX-512VL's operations where there are, [`LaneOps`]).
 pub(crate) fn fill_rows(streams: &mut [Stream], rows: &mut [u64]) {
     if streams.is_empty() || rows.len() < streams.len() {
         return; // nothing to draw (every particle warm-started, or zero-length rows)
     }
     let d = rows.len() / streams.len();
     #[cfg(target_arch = "x86_64")]
-    if let Some(simd) = pulp::x86::V3::try_new() {
-        let op = FillRowsV3 {
-            simd,
-            streams,
-            rows,
-            d,
-        };
-        return pulp::Simd::vectorize(simd, op);
+    {
+        if let Some(simd) = pulp::x86::V4::try_new() {
+            let op = FillRowsV3 {
+                simd,
+                streams,
+                rows,
+                d,
+            };
+            return pulp::Simd::vectorize(simd, op);
+        }
+        if let Some(simd) = pulp::x86::V3::try_new() {
+            let op = FillRowsV3 {
+                simd,
+                streams,
+                rows,
+                d,
+            };
+            return pulp::Simd::vectorize(simd, op);
+        }
     }
     fill_rows_one_by_one(streams, rows, d);
 }
@@ -97,15 +108,15 @@ fn fill_rows_one_by_one(streams: &mut [Stream], rows: &mut [u64], d: usize) {
 /// where the processor has AVX2 (the `(r1, r2)` of a round of moves with `r` per particle).
 pub(crate) fn fill_pairs(streams: &mut [Stream], pairs: &mut [[f64; 2]]) {
     #[cfg(target_arch = "x86_64")]
-    if let Some(simd) = pulp::x86::V3::try_new() {
-        return pulp::Simd::vectorize(
-            simd,
-            FillPairsV3 {
+    {
+        if let Some(simd) = pulp::x86::V3::try_new() {
+            let op = FillPairsV3 {
                 simd,
                 streams,
                 pairs,
-            },
-        );
+            };
+            return pulp::Simd::vectorize(simd, op);
+        }
     }
     fill_pairs_one_by_one(streams, pairs);
 }
@@ -117,16 +128,17 @@ fn fill_pairs_one_by_one(streams: &mut [Stream], pairs: &mut [[f64; 2]]) {
     }
 }
 
-/// [`fill_pairs`] with AVX2.
+/// [`fill_pairs`] with AVX2. (Not with the AVX-512VL generator: compiled for AVX-512, LLVM
+/// merges a group's four pairs into one 512-bit store, and that slowed the whole solve.)
 #[cfg(target_arch = "x86_64")]
-struct FillPairsV3<'a> {
-    simd: pulp::x86::V3,
+struct FillPairsV3<'a, L> {
+    simd: L,
     streams: &'a mut [Stream],
     pairs: &'a mut [[f64; 2]],
 }
 
 #[cfg(target_arch = "x86_64")]
-impl pulp::WithSimd for FillPairsV3<'_> {
+impl<L: LaneOps> pulp::WithSimd for FillPairsV3<'_, L> {
     type Output = ();
 
     #[inline(always)]
@@ -136,24 +148,25 @@ impl pulp::WithSimd for FillPairsV3<'_> {
         let (quads, last) = self.pairs.as_chunks_mut::<4>();
         for (g, quad) in groups.iter_mut().zip(quads.iter_mut()) {
             let mut lanes = Lanes::load(simd, g);
-            *quad = lanes::pairs(simd, lanes.next(simd));
+            *quad = lanes::pairs(simd.v3(), lanes.next(simd));
             lanes.store(simd, g);
         }
         fill_pairs_one_by_one(rest, last);
     }
 }
 
-/// [`fill_rows`] with AVX2: lane `k` of each vector is stream `k` of a group of four.
+/// [`fill_rows`] with AVX2, or AVX-512VL's generator operations (`L`): lane `k` of each vector
+/// is stream `k` of a group of four.
 #[cfg(target_arch = "x86_64")]
-struct FillRowsV3<'a> {
-    simd: pulp::x86::V3,
+struct FillRowsV3<'a, L> {
+    simd: L,
     streams: &'a mut [Stream],
     rows: &'a mut [u64],
     d: usize,
 }
 
 #[cfg(target_arch = "x86_64")]
-impl pulp::WithSimd for FillRowsV3<'_> {
+impl<L: LaneOps> pulp::WithSimd for FillRowsV3<'_, L> {
     type Output = ();
 
     #[inline(always)]
@@ -193,14 +206,14 @@ pub(crate) fn rows4<T>(block: &mut [T], d: usize) -> [&mut [T]; 4] {
 }
 
 #[cfg(target_arch = "x86_64")]
-pub(crate) use lanes::{Lanes, TWO_POW_20, uniforms, with_exponent};
+pub(crate) use lanes::{LaneOps, Lanes, TWO_POW_20, uniforms, with_exponent};
 
 /// Four streams stepped side by side in AVX2 registers.
 #[cfg(target_arch = "x86_64")]
 mod lanes {
     use core::arch::x86_64::{__m256d, __m256i};
 
-    use pulp::{cast, u64x4, x86::V3};
+    use pulp::{cast, u64x4, x86::V3, x86::V4};
 
     use super::{GOLDEN_GAMMA, Stream};
 
@@ -213,7 +226,8 @@ mod lanes {
     impl Lanes {
         /// The group `g`, side by side.
         #[inline(always)]
-        pub(crate) fn load(simd: V3, g: &[Stream; 4]) -> Self {
+        pub(crate) fn load(simd: impl LaneOps, g: &[Stream; 4]) -> Self {
+            let simd = simd.v3();
             Self {
                 s: transpose(simd, g.each_ref().map(|s| cast(s.s))),
             }
@@ -221,7 +235,8 @@ mod lanes {
 
         /// Writes the group back, one stream per element of `g`.
         #[inline(always)]
-        pub(crate) fn store(self, simd: V3, g: &mut [Stream; 4]) {
+        pub(crate) fn store(self, simd: impl LaneOps, g: &mut [Stream; 4]) {
+            let simd = simd.v3();
             for (stream, s) in g.iter_mut().zip(transpose(simd, self.s)) {
                 stream.s = cast(s);
             }
@@ -230,7 +245,8 @@ mod lanes {
         /// The streams of particles `first..first + 4` of a solve seeded with `seed`: the same
         /// states as [`particle_stream`](super::particle_stream) gives each.
         #[inline(always)]
-        pub(crate) fn seeded(simd: V3, seed: u64, first: usize) -> Self {
+        pub(crate) fn seeded<L: LaneOps>(ops: L, seed: u64, first: usize) -> Self {
+            let simd = ops.v3();
             let first = first as u64;
             let index = u64x4(
                 first,
@@ -239,8 +255,8 @@ mod lanes {
                 first.wrapping_add(3),
             );
             let key = splitmix64(
-                simd,
-                simd.xor_u64x4(simd.splat_u64x4(seed), splitmix64(simd, index)),
+                ops,
+                simd.xor_u64x4(simd.splat_u64x4(seed), splitmix64(ops, index)),
             );
             // SplitMix64 the generator from `key`, as `particle_stream` expands it.
             // (`key + k·γ` modulo 2⁶⁴, `γ` added `k` times.)
@@ -251,52 +267,52 @@ mod lanes {
             let w3 = simd.wrapping_add_u64x4(w2, gamma);
             Self {
                 s: [
-                    splitmix64(simd, w0),
-                    splitmix64(simd, w1),
-                    splitmix64(simd, w2),
-                    splitmix64(simd, w3),
+                    splitmix64(ops, w0),
+                    splitmix64(ops, w1),
+                    splitmix64(ops, w2),
+                    splitmix64(ops, w3),
                 ],
             }
         }
 
         /// The next output of each stream, advancing them.
         #[inline(always)]
-        pub(crate) fn next(&mut self, simd: V3) -> u64x4 {
-            let [s0, s1, s2, s3] = &mut self.s;
-            let sum = simd.wrapping_add_u64x4(*s0, *s3);
-            let result = simd.wrapping_add_u64x4(rotate_left::<23, 41>(simd, sum), *s0);
-            let t = simd.shl_const_u64x4::<17>(*s1);
-            *s2 = simd.xor_u64x4(*s2, *s0);
-            *s3 = simd.xor_u64x4(*s3, *s1);
-            *s1 = simd.xor_u64x4(*s1, *s2);
-            *s0 = simd.xor_u64x4(*s0, *s3);
-            *s2 = simd.xor_u64x4(*s2, t);
-            *s3 = rotate_left::<45, 19>(simd, *s3);
-            result
+        pub(crate) fn next(&mut self, ops: impl LaneOps) -> u64x4 {
+            ops.step(&mut self.s)
         }
 
         /// Draws `d` numbers from each stream, four at a time: `f(j, rows)` receives row `k`
         /// = stream `k`'s draws `j..j + 4`, for `j = 0, 4, …` while `j + 4 ≤ d`. The rest are
         /// left to [`last`](Self::last).
         #[inline(always)]
-        pub(crate) fn rows(&mut self, simd: V3, d: usize, mut f: impl FnMut(usize, [[u64; 4]; 4])) {
+        pub(crate) fn rows<L: LaneOps>(
+            &mut self,
+            ops: L,
+            d: usize,
+            mut f: impl FnMut(usize, [[u64; 4]; 4]),
+        ) {
             for j in (0..d / 4).map(|b| 4 * b) {
                 let steps = [
-                    self.next(simd),
-                    self.next(simd),
-                    self.next(simd),
-                    self.next(simd),
+                    self.next(ops),
+                    self.next(ops),
+                    self.next(ops),
+                    self.next(ops),
                 ];
-                f(j, transpose(simd, steps).map(cast));
+                f(j, transpose(ops.v3(), steps).map(cast));
             }
         }
 
         /// The draws [`rows`](Self::rows) leaves: `f(j, draws)` with stream `k`'s draw `j` in
         /// `draws[k]`, for `j` from `4·⌊d/4⌋` to `d − 1`.
         #[inline(always)]
-        pub(crate) fn last(&mut self, simd: V3, d: usize, mut f: impl FnMut(usize, [u64; 4])) {
+        pub(crate) fn last(
+            &mut self,
+            ops: impl LaneOps,
+            d: usize,
+            mut f: impl FnMut(usize, [u64; 4]),
+        ) {
             for j in 4 * (d / 4)..d {
-                f(j, cast(self.next(simd)));
+                f(j, cast(self.next(ops)));
             }
         }
     }
@@ -351,31 +367,98 @@ mod lanes {
 
     /// [`super::splitmix64`] in each lane.
     #[inline(always)]
-    fn splitmix64(simd: V3, z: u64x4) -> u64x4 {
+    fn splitmix64(ops: impl LaneOps, z: u64x4) -> u64x4 {
+        let simd = ops.v3();
         let z = simd.wrapping_add_u64x4(z, simd.splat_u64x4(GOLDEN_GAMMA));
-        let z = mul(
-            simd,
+        let z = ops.mul(
             simd.xor_u64x4(z, simd.shr_const_u64x4::<30>(z)),
             0xBF58_476D_1CE4_E5B9,
         );
-        let z = mul(
-            simd,
+        let z = ops.mul(
             simd.xor_u64x4(z, simd.shr_const_u64x4::<27>(z)),
             0x94D0_49BB_1331_11EB,
         );
         simd.xor_u64x4(z, simd.shr_const_u64x4::<31>(z))
     }
 
-    /// `z · c` modulo 2⁶⁴ in each lane, from 32 × 32 → 64-bit products (AVX2 has no 64-bit
-    /// multiply): `lo(z)·lo(c) + (hi(z)·lo(c) + lo(z)·hi(c)) · 2³²`.
-    #[inline(always)]
-    fn mul(simd: V3, z: u64x4, c: u64) -> u64x4 {
-        let (lo, hi) = (simd.splat_u64x4(c & 0xFFFF_FFFF), simd.splat_u64x4(c >> 32));
-        let cross = simd.wrapping_add_u64x4(
-            product(simd, simd.shr_const_u64x4::<32>(z), lo),
-            product(simd, z, hi),
-        );
-        simd.wrapping_add_u64x4(product(simd, z, lo), simd.shl_const_u64x4::<32>(cross))
+    /// The integer operations of the generator lanes: in AVX2 ([`V3`]), or on a processor with
+    /// AVX-512 ([`V4`]) with its rotate, three-way xor and 64-bit multiply on the same 256-bit
+    /// registers (a Xoshiro256++ step in 9 operations instead of 16). The same bits either way.
+    /// (Only 256-bit registers: 512-bit arithmetic slowed a latency-bound objective running
+    /// between the optimiser's rounds by 9 %, see docs/benchmarks.md.)
+    pub(crate) trait LaneOps: pulp::Simd + Copy {
+        /// The AVX2 operations, for everything else.
+        fn v3(self) -> V3;
+        /// One Xoshiro256++ step of each lane of the state `s`: its output.
+        fn step(self, s: &mut [u64x4; 4]) -> u64x4;
+        /// `z · c` modulo 2⁶⁴ in each lane.
+        fn mul(self, z: u64x4, c: u64) -> u64x4;
+    }
+
+    impl LaneOps for V3 {
+        #[inline(always)]
+        fn v3(self) -> V3 {
+            self
+        }
+
+        #[inline(always)]
+        fn step(self, s: &mut [u64x4; 4]) -> u64x4 {
+            let simd = self;
+            let [s0, s1, s2, s3] = s;
+            let sum = simd.wrapping_add_u64x4(*s0, *s3);
+            let result = simd.wrapping_add_u64x4(rotate_left::<23, 41>(simd, sum), *s0);
+            let t = simd.shl_const_u64x4::<17>(*s1);
+            *s2 = simd.xor_u64x4(*s2, *s0);
+            *s3 = simd.xor_u64x4(*s3, *s1);
+            *s1 = simd.xor_u64x4(*s1, *s2);
+            *s0 = simd.xor_u64x4(*s0, *s3);
+            *s2 = simd.xor_u64x4(*s2, t);
+            *s3 = rotate_left::<45, 19>(simd, *s3);
+            result
+        }
+
+        /// From 32 × 32 → 64-bit products (AVX2 has no 64-bit multiply):
+        /// `lo(z)·lo(c) + (hi(z)·lo(c) + lo(z)·hi(c)) · 2³²`.
+        #[inline(always)]
+        fn mul(self, z: u64x4, c: u64) -> u64x4 {
+            let simd = self;
+            let (lo, hi) = (simd.splat_u64x4(c & 0xFFFF_FFFF), simd.splat_u64x4(c >> 32));
+            let cross = simd.wrapping_add_u64x4(
+                product(simd, simd.shr_const_u64x4::<32>(z), lo),
+                product(simd, z, hi),
+            );
+            simd.wrapping_add_u64x4(product(simd, z, lo), simd.shl_const_u64x4::<32>(cross))
+        }
+    }
+
+    impl LaneOps for V4 {
+        #[inline(always)]
+        fn v3(self) -> V3 {
+            *self
+        }
+
+        #[inline(always)]
+        fn step(self, s: &mut [u64x4; 4]) -> u64x4 {
+            let (f, add) = (self.avx512f, |a, b| self.wrapping_add_u64x4(a, b));
+            let [s0, s1, s2, s3]: [__m256i; 4] = s.map(cast);
+            let sum: __m256i = cast(add(cast(s0), cast(s3)));
+            let result = add(cast(f._mm256_rol_epi64::<23>(sum)), cast(s0));
+            let t = self.avx2._mm256_slli_epi64::<17>(s1);
+            // 0x96 is the three-way xor `a ^ b ^ c`. The AVX2 step's
+            // `s2 ^= s0; s3 ^= s1; s1 ^= s2; s0 ^= s3; s2 ^= t; s3 = rotl(s3, 45)`:
+            let n1 = f._mm256_ternarylogic_epi64::<0x96>(s1, s2, s0);
+            let n0 = f._mm256_ternarylogic_epi64::<0x96>(s0, s3, s1);
+            let n2 = f._mm256_ternarylogic_epi64::<0x96>(s2, s0, t);
+            let n3 = f._mm256_rol_epi64::<45>(self.avx2._mm256_xor_si256(s3, s1));
+            *s = [n0, n1, n2, n3].map(cast);
+            result
+        }
+
+        #[inline(always)]
+        fn mul(self, z: u64x4, c: u64) -> u64x4 {
+            let c: __m256i = cast(self.splat_u64x4(c));
+            cast(self.avx512dq._mm256_mullo_epi64(cast(z), c))
+        }
     }
 
     /// The 64-bit products of the low 32 bits of each lane.
@@ -484,6 +567,47 @@ mod tests {
                 let (r1, r2) = split_uniforms(u);
                 assert_eq!(pair.map(f64::to_bits), [r1.to_bits(), r2.to_bits()]);
             }
+        }
+    }
+
+    /// Both lane implementations (AVX2, and AVX-512VL where the processor has it) seed,
+    /// step and fill rows exactly as the scalar streams do.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn both_lane_implementations_are_the_scalar_generator() {
+        fn check<L: LaneOps>(ops: L) {
+            for (seed, first) in [(0, 0), (3, 17), (u64::MAX, usize::MAX - 3)] {
+                let mut alone: [Stream; 4] =
+                    std::array::from_fn(|k| particle_stream(seed, first + k));
+                let mut lanes = ops.vectorize(|| Lanes::seeded(ops, seed, first));
+                for _ in 0..200 {
+                    let got: [u64; 4] = pulp::cast(ops.vectorize(|| lanes.next(ops)));
+                    assert_eq!(got, alone.each_mut().map(|s| s.next_u64()));
+                }
+                let mut stored = alone.clone();
+                lanes.store(ops, &mut stored);
+                assert_eq!(stored, alone);
+            }
+            let streams: Vec<Stream> = (0..7).map(|i| particle_stream(13, i)).collect();
+            let (mut together, mut alone) = (streams.clone(), streams);
+            let mut rows = vec![0; 7 * 30];
+            let op = FillRowsV3 {
+                simd: ops,
+                streams: &mut together,
+                rows: &mut rows,
+                d: 30,
+            };
+            ops.vectorize(op);
+            for (stream, row) in alone.iter_mut().zip(rows.chunks_exact(30)) {
+                assert!(row.iter().all(|&u| u == stream.next_u64()));
+            }
+            assert_eq!(together, alone);
+        }
+        if let Some(simd) = pulp::x86::V3::try_new() {
+            check(simd);
+        }
+        if let Some(simd) = pulp::x86::V4::try_new() {
+            check(simd);
         }
     }
 

@@ -12,7 +12,7 @@ use rayon::prelude::*;
 use crate::objective::sanitize;
 use crate::options::{GbestUpdate, PsoOptions, RandomCoefficients};
 #[cfg(target_arch = "x86_64")]
-use crate::rng::{Lanes, TWO_POW_20, rows4, uniforms, with_exponent};
+use crate::rng::{LaneOps, Lanes, TWO_POW_20, rows4, uniforms, with_exponent};
 use crate::rng::{Stream, fill_pairs, fill_rows, particle_stream, split_uniforms, uniform_pair};
 use crate::{BatchObjective, Objective, PsoError};
 
@@ -311,6 +311,15 @@ trait RowsOp<'a> {
 /// registers if the box has the same bounds in every dimension.
 #[inline(always)]
 fn dispatch<'a>(op: impl RowsOp<'a>) {
+    // AVX2 at most, not pulp's widest: compiled for AVX-512, LLVM vectorises the moves in
+    // 512-bit registers, which slowed a latency-bound objective evaluated between the rounds
+    // (docs/benchmarks.md).
+    #[cfg(target_arch = "x86_64")]
+    match pulp::x86::V3::try_new() {
+        Some(simd) => pulp::Simd::vectorize(simd, Dispatched(op)),
+        None => pulp::Simd::vectorize(pulp::Scalar::new(), Dispatched(op)),
+    }
+    #[cfg(not(target_arch = "x86_64"))]
     pulp::Arch::new().dispatch(Dispatched(op));
 }
 
@@ -357,14 +366,15 @@ impl<'a> RowsOp<'a> for MoveRows<'a> {
     }
 }
 
-/// Algorithm 2 line 2 for particles `first..` (none of them warm-started), four at a time
-/// with AVX2: their streams are seeded side by side ([`Lanes::seeded`]), and each four draws
-/// of four particles are transposed into four rows of four dimensions, whose arithmetic is
-/// then that of [`place`] on four dimensions at once. The same numbers as [`start_particle`]
-/// for each (the last `n mod 4` particles are started by it).
+/// Algorithm 2 line 2 for particles `first..` (none of them warm-started, a multiple of four:
+/// see [`draw_groups`]), four at a time in AVX2 registers (the generator with AVX-512VL's
+/// operations where there are, [`LaneOps`]): their streams are seeded side by side
+/// ([`Lanes::seeded`]), and each four draws of four particles are transposed into four rows of
+/// four dimensions, whose arithmetic is then that of [`place`] on four dimensions at once. The
+/// same numbers as [`start_particle`] for each.
 #[cfg(target_arch = "x86_64")]
-struct DrawRows<'a> {
-    simd: pulp::x86::V3,
+struct DrawRows<'a, L> {
+    simd: L,
     x: &'a mut [f64],
     v: &'a mut [f64],
     streams: &'a mut [Stream],
@@ -374,7 +384,7 @@ struct DrawRows<'a> {
 }
 
 #[cfg(target_arch = "x86_64")]
-impl pulp::WithSimd for DrawRows<'_> {
+impl<L: LaneOps> pulp::WithSimd for DrawRows<'_, L> {
     type Output = ();
 
     #[inline(always)]
@@ -388,7 +398,7 @@ impl pulp::WithSimd for DrawRows<'_> {
 }
 
 #[cfg(target_arch = "x86_64")]
-impl DrawRows<'_> {
+impl<L: LaneOps> DrawRows<'_, L> {
     #[inline(always)]
     fn run(self, limits: impl Limits) {
         let (simd, d) = (self.simd, self.bounds.lower.len());
@@ -401,7 +411,7 @@ impl DrawRows<'_> {
             lanes.rows(simd, d, |j, draws| {
                 let l = limits.range(j..j + 4);
                 for ((x, v), u) in x.iter_mut().zip(&mut v).zip(draws) {
-                    place4(simd, &mut x[j..j + 4], &mut v[j..j + 4], l, u);
+                    place4(simd.v3(), &mut x[j..j + 4], &mut v[j..j + 4], l, u);
                 }
             });
             lanes.last(simd, d, |j, draws| {
@@ -412,14 +422,34 @@ impl DrawRows<'_> {
             });
             lanes.store(simd, group);
         }
-        let done = 4 * (self.streams.len() / 4);
-        let rows = xs.into_remainder().chunks_exact_mut(d);
-        let rest = rows.zip(vs.into_remainder().chunks_exact_mut(d));
-        for (i, ((x, v), stream)) in rest.zip(&mut self.streams[done..]).enumerate() {
-            *stream = particle_stream(self.seed, self.first + done + i);
-            initial_draw(x, v, self.bounds, stream);
-        }
     }
+}
+
+/// [`DrawRows`] for the whole groups of four of particles `first..first + streams.len()` (rows
+/// of `x`, `v`): how many it started. (The rest are left to the caller, outside the vector
+/// context: compiled for AVX-512, the scalar draws become 512-bit code.)
+#[cfg(target_arch = "x86_64")]
+fn draw_groups<L: LaneOps>(
+    simd: L,
+    x: &mut [f64],
+    v: &mut [f64],
+    streams: &mut [Stream],
+    bounds: &Bounds,
+    seed: u64,
+    first: usize,
+) -> usize {
+    let (d, done) = (bounds.lower.len(), 4 * (streams.len() / 4));
+    let op = DrawRows {
+        simd,
+        x: &mut x[..done * d],
+        v: &mut v[..done * d],
+        streams: &mut streams[..done],
+        bounds,
+        seed,
+        first,
+    };
+    pulp::Simd::vectorize(simd, op);
+    done
 }
 
 /// [`place`] on four dimensions at once with AVX2: the same numbers, lane by lane.
@@ -1001,23 +1031,19 @@ impl Pso {
         }
         let (x, v) = (&mut self.x[warm * d..], &mut self.v[warm * d..]);
         let streams = &mut self.streams[warm..];
+        let (seed, first) = (start.seed, warm);
+        #[allow(unused_mut)]
+        let mut done = 0;
         #[cfg(target_arch = "x86_64")]
-        if let Some(simd) = pulp::x86::V3::try_new() {
-            let (seed, first) = (start.seed, warm);
-            let op = DrawRows {
-                simd,
-                x,
-                v,
-                streams,
-                bounds: b,
-                seed,
-                first,
-            };
-            return pulp::Simd::vectorize(simd, op);
+        if let Some(simd) = pulp::x86::V4::try_new() {
+            done = draw_groups(simd, x, v, streams, b, seed, first);
+        } else if let Some(simd) = pulp::x86::V3::try_new() {
+            done = draw_groups(simd, x, v, streams, b, seed, first);
         }
-        let rows = x.chunks_exact_mut(d).zip(v.chunks_exact_mut(d));
-        for (i, ((x, v), stream)) in rows.zip(streams).enumerate() {
-            *stream = particle_stream(start.seed, warm + i);
+        let rows = x[done * d..].chunks_exact_mut(d);
+        let rows = rows.zip(v[done * d..].chunks_exact_mut(d));
+        for (i, ((x, v), stream)) in rows.zip(&mut streams[done..]).enumerate() {
+            *stream = particle_stream(seed, first + done + i);
             initial_draw(x, v, b, stream);
         }
     }
@@ -1233,6 +1259,9 @@ mod tests {
         v.iter().map(|x| x.to_bits()).collect()
     }
 
+    /// [`draw_groups`] with one of the lane implementations, on rows `x`, `v` and streams.
+    #[cfg(target_arch = "x86_64")]
+    type DrawGroups<'a> = dyn Fn(&mut [f64], &mut [f64], &mut [Stream]) -> usize + 'a;
     type Rows = (Vec<u64>, Vec<u64>, Vec<u64>, Vec<bool>);
 
     /// The scan `first_minimum_below` stands for.
@@ -1353,8 +1382,9 @@ mod tests {
                 assert_eq!(rows(false), alone);
             }
             // Initial draws of particles 2..2 + n: one particle at a time from its stream, and
-            // four at a time (two groups of four, a last particle alone; each row two blocks
-            // of four dimensions and three left over).
+            // four at a time (two groups of four, with AVX2 and with AVX-512VL where there is;
+            // each row two blocks of four dimensions and three left over; the ninth particle
+            // is started alone by `start_all`).
             let (seed, first) = (8, 2);
             let (mut x, mut v) = (vec![0.0; n * d], vec![0.0; n * d]);
             let mut alone = streams.clone();
@@ -1364,21 +1394,24 @@ mod tests {
                 initial_draw(&mut x[r.clone()], &mut v[r], &bounds, s);
             }
             #[cfg(target_arch = "x86_64")]
-            if let Some(simd) = pulp::x86::V3::try_new() {
-                let (mut xs, mut vs, mut together) =
-                    (vec![0.0; n * d], vec![0.0; n * d], streams.clone());
-                let op = DrawRows {
-                    simd,
-                    x: &mut xs,
-                    v: &mut vs,
-                    streams: &mut together,
-                    bounds: &bounds,
-                    seed,
-                    first,
+            {
+                let groups = |draw: &DrawGroups<'_>| {
+                    let (mut xs, mut vs, mut together) =
+                        (vec![0.0; n * d], vec![0.0; n * d], streams.clone());
+                    assert_eq!(draw(&mut xs, &mut vs, &mut together), 4 * (n / 4));
+                    let m = 4 * (n / 4) * d;
+                    assert_eq!(
+                        (bits(&xs[..m]), bits(&vs[..m])),
+                        (bits(&x[..m]), bits(&v[..m]))
+                    );
+                    assert_eq!(together[..4 * (n / 4)], alone[..4 * (n / 4)]);
                 };
-                pulp::Simd::vectorize(simd, op);
-                assert_eq!((bits(&xs), bits(&vs)), (bits(&x), bits(&v)));
-                assert_eq!(together, alone);
+                if let Some(simd) = pulp::x86::V3::try_new() {
+                    groups(&|x, v, s| draw_groups(simd, x, v, s, &bounds, seed, first));
+                }
+                if let Some(simd) = pulp::x86::V4::try_new() {
+                    groups(&|x, v, s| draw_groups(simd, x, v, s, &bounds, seed, first));
+                }
             }
         }
     }
