@@ -104,54 +104,69 @@ fn fill_rows_one_by_one(streams: &mut [Stream], rows: &mut [u64], d: usize) {
     }
 }
 
-/// `pairs[i] = [r1, r2]`, the next [`uniform_pair`] of `streams[i]`; four streams side by side
-/// where the processor has AVX2 (the `(r1, r2)` of a round of moves with `r` per particle).
-pub(crate) fn fill_pairs(streams: &mut [Stream], pairs: &mut [[f64; 2]]) {
+/// `(r1[i], r2[i])`, the next [`uniform_pair`] of `streams[i]` (the `r1`, `r2` of a round of
+/// moves with `r` per particle); four streams side by side where the processor has AVX2, with
+/// AVX-512VL's generator operations where there are.
+pub(crate) fn fill_pairs(streams: &mut [Stream], r1: &mut [f64], r2: &mut [f64]) {
     #[cfg(target_arch = "x86_64")]
     {
-        if let Some(simd) = pulp::x86::V3::try_new() {
-            let op = FillPairsV3 {
+        if let Some(simd) = pulp::x86::V4::try_new() {
+            let op = FillPairs {
                 simd,
                 streams,
-                pairs,
+                r1,
+                r2,
+            };
+            return pulp::Simd::vectorize(simd, op);
+        }
+        if let Some(simd) = pulp::x86::V3::try_new() {
+            let op = FillPairs {
+                simd,
+                streams,
+                r1,
+                r2,
             };
             return pulp::Simd::vectorize(simd, op);
         }
     }
-    fill_pairs_one_by_one(streams, pairs);
+    fill_pairs_one_by_one(streams, r1, r2);
 }
 
-fn fill_pairs_one_by_one(streams: &mut [Stream], pairs: &mut [[f64; 2]]) {
-    for (stream, pair) in streams.iter_mut().zip(pairs) {
-        let (r1, r2) = uniform_pair(stream);
-        *pair = [r1, r2];
+fn fill_pairs_one_by_one(streams: &mut [Stream], r1: &mut [f64], r2: &mut [f64]) {
+    for (stream, (r1, r2)) in streams.iter_mut().zip(r1.iter_mut().zip(r2)) {
+        (*r1, *r2) = uniform_pair(stream);
     }
 }
 
-/// [`fill_pairs`] with AVX2. (Not with the AVX-512VL generator: compiled for AVX-512, LLVM
-/// merges a group's four pairs into one 512-bit store, and that slowed the whole solve.)
+/// [`fill_pairs`] four streams at a time. `r1` and `r2` are separate arrays so that a group's
+/// two vectors are stored as they are, without shuffling them into pairs (and without two
+/// adjacent 256-bit stores, which LLVM merges into one 512-bit store when compiling for
+/// AVX-512: that slowed the whole solve).
 #[cfg(target_arch = "x86_64")]
-struct FillPairsV3<'a, L> {
+struct FillPairs<'a, L> {
     simd: L,
     streams: &'a mut [Stream],
-    pairs: &'a mut [[f64; 2]],
+    r1: &'a mut [f64],
+    r2: &'a mut [f64],
 }
 
 #[cfg(target_arch = "x86_64")]
-impl<L: LaneOps> pulp::WithSimd for FillPairsV3<'_, L> {
+impl<L: LaneOps> pulp::WithSimd for FillPairs<'_, L> {
     type Output = ();
 
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, _: S) {
         let simd = self.simd;
         let (groups, rest) = self.streams.as_chunks_mut::<4>();
-        let (quads, last) = self.pairs.as_chunks_mut::<4>();
-        for (g, quad) in groups.iter_mut().zip(quads.iter_mut()) {
+        let (r1s, last1) = self.r1.as_chunks_mut::<4>();
+        let (r2s, last2) = self.r2.as_chunks_mut::<4>();
+        for (g, (r1, r2)) in groups.iter_mut().zip(r1s.iter_mut().zip(r2s)) {
             let mut lanes = Lanes::load(simd, g);
-            *quad = lanes::pairs(simd.v3(), lanes.next(simd));
+            let (a, b) = uniforms(simd.v3(), lanes.next(simd));
+            (*r1, *r2) = (pulp::cast(a), pulp::cast(b));
             lanes.store(simd, g);
         }
-        fill_pairs_one_by_one(rest, last);
+        fill_pairs_one_by_one(rest, last1, last2);
     }
 }
 
@@ -344,21 +359,6 @@ mod lanes {
         )
     }
 
-    /// The four streams' `[r1, r2]` from one draw `u` each.
-    #[inline(always)]
-    pub(crate) fn pairs(simd: V3, u: u64x4) -> [[f64; 2]; 4] {
-        let avx = simd.avx;
-        let (r1, r2) = uniforms(simd, u);
-        // [r1₀ r2₀ r1₂ r2₂] and [r1₁ r2₁ r1₃ r2₃], then their 128-bit halves in order.
-        let (even, odd) = (
-            avx._mm256_unpacklo_pd(r1, r2),
-            avx._mm256_unpackhi_pd(r1, r2),
-        );
-        let first: [[f64; 2]; 2] = cast(avx._mm256_permute2f128_pd::<0x20>(even, odd));
-        let second: [[f64; 2]; 2] = cast(avx._mm256_permute2f128_pd::<0x31>(even, odd));
-        [first[0], first[1], second[0], second[1]]
-    }
-
     /// `(x << L) | (x >> R)`, `R = 64 − L` (AVX2 has no 64-bit rotate).
     #[inline(always)]
     fn rotate_left<const L: i32, const R: i32>(simd: V3, x: u64x4) -> u64x4 {
@@ -549,12 +549,15 @@ mod tests {
         // 7 streams: one group of four side by side, three one by one; three rounds.
         let streams: Vec<Stream> = (0..7).map(|i| particle_stream(12, i)).collect();
         let (mut together, mut alone) = (streams.clone(), streams);
-        let mut pairs = vec![[0.0; 2]; 7];
+        let (mut r1s, mut r2s) = ([0.0; 7], [0.0; 7]);
         for _ in 0..3 {
-            fill_pairs(&mut together, &mut pairs);
-            for (stream, pair) in alone.iter_mut().zip(&pairs) {
+            fill_pairs(&mut together, &mut r1s, &mut r2s);
+            for (stream, pair) in alone.iter_mut().zip(r1s.iter().zip(&r2s)) {
                 let (r1, r2) = uniform_pair(stream);
-                assert_eq!(pair.map(f64::to_bits), [r1.to_bits(), r2.to_bits()]);
+                assert_eq!(
+                    (pair.0.to_bits(), pair.1.to_bits()),
+                    (r1.to_bits(), r2.to_bits())
+                );
             }
         }
         assert_eq!(together, alone);
@@ -562,10 +565,11 @@ mod tests {
         #[cfg(target_arch = "x86_64")]
         if let Some(simd) = pulp::x86::V3::try_new() {
             let u = [0, u64::MAX, 0xFFFF_FFFF, 0xFFFF_FFFF_0000_0000];
-            let got = simd.vectorize(|| lanes::pairs(simd, pulp::cast(u)));
-            for (pair, u) in got.into_iter().zip(u) {
+            let (a, b) = simd.vectorize(|| lanes::uniforms(simd, pulp::cast(u)));
+            let (a, b): ([f64; 4], [f64; 4]) = (pulp::cast(a), pulp::cast(b));
+            for ((a, b), u) in a.into_iter().zip(b).zip(u) {
                 let (r1, r2) = split_uniforms(u);
-                assert_eq!(pair.map(f64::to_bits), [r1.to_bits(), r2.to_bits()]);
+                assert_eq!((a.to_bits(), b.to_bits()), (r1.to_bits(), r2.to_bits()));
             }
         }
     }

@@ -297,7 +297,8 @@ struct MoveRows<'a> {
     gbest: &'a [f64],
     bounds: &'a Bounds,
     k: MoveCoefficients,
-    pairs: &'a [[f64; 2]],
+    /// `r1` of particle `i` at `pairs[i]`, `r2` at `pairs[n + i]` (`n` particles).
+    pairs: &'a [f64],
     draws: &'a [u64],
 }
 
@@ -348,9 +349,11 @@ impl<'a> RowsOp<'a> for MoveRows<'a> {
     fn run(self, limits: impl Limits) {
         let d = self.gbest.len();
         let rows = self.x.chunks_exact_mut(d).zip(self.v.chunks_exact_mut(d));
+        let (r1s, r2s) = self.pairs.split_at(self.fresh.len());
         let bests = self.pbest.chunks_exact_mut(d).zip(self.fresh.iter_mut());
-        let draws = self.pairs.iter().zip(self.draws.chunks_exact(d));
-        for (((x, v), (p, fresh)), (&[r1, r2], row)) in rows.zip(bests).zip(draws) {
+        let pairs = r1s.iter().zip(r2s);
+        let draws = pairs.zip(self.draws.chunks_exact(d));
+        for (((x, v), (p, fresh)), ((&r1, &r2), row)) in rows.zip(bests).zip(draws) {
             let (write, g, k) = (std::mem::take(fresh), self.gbest, self.k);
             match k.random {
                 RandomCoefficients::PerParticle => {
@@ -804,8 +807,9 @@ pub struct Pso {
     /// Draws made for a round of serial moves with `r` per dimension (`particles × dim`),
     /// before their arithmetic is dispatched ([`MoveRows`]).
     draws: Vec<u64>,
-    /// Each particle's `(r1, r2)` for a round of serial moves, likewise.
-    pairs: Vec<[f64; 2]>,
+    /// Each particle's `(r1, r2)` for a round of serial moves, likewise: the `r1` of all, then
+    /// the `r2` of all.
+    pairs: Vec<f64>,
     solution: Solution,
 }
 
@@ -833,7 +837,7 @@ impl Pso {
             gbest_cost: f64::INFINITY,
             streams: (0..n).map(|i| particle_stream(0, i)).collect(),
             draws: vec![0; n * dim],
-            pairs: vec![[0.0; 2]; n],
+            pairs: vec![0.0; 2 * n],
             solution: Solution {
                 best_position: vec![0.0; dim],
                 best_cost: f64::INFINITY,
@@ -912,7 +916,7 @@ impl Pso {
         self.cost.resize(n, f64::INFINITY);
         self.streams.resize_with(n, || particle_stream(0, 0));
         self.draws.resize(n * d, 0);
-        self.pairs.resize(n, [0.0; 2]);
+        self.pairs.resize(2 * n, 0.0);
         let h = &mut self.solution.history;
         h.reserve(options.iterations.saturating_sub(h.len()));
         self.bounds.derive(options.velocity_limit);
@@ -1081,7 +1085,10 @@ impl Pso {
     fn move_all(&mut self, nc: usize) {
         let k = self.coefficients(nc);
         match k.random {
-            RandomCoefficients::PerParticle => fill_pairs(&mut self.streams, &mut self.pairs),
+            RandomCoefficients::PerParticle => {
+                let (r1, r2) = self.pairs.split_at_mut(self.streams.len());
+                fill_pairs(&mut self.streams, r1, r2);
+            }
             RandomCoefficients::PerDimension => fill_rows(&mut self.streams, &mut self.draws),
         }
         dispatch(MoveRows {
@@ -1351,10 +1358,13 @@ mod tests {
                 }
                 let alone: Rows = (bits(&x), bits(&v), bits(&p), f);
                 // The whole swarm, its numbers drawn first as `move_all` draws them.
-                let (mut pairs, mut draws) = (vec![[0.0; 2]; n], vec![0; n * d]);
+                let (mut pairs, mut draws) = (vec![0.0; 2 * n], vec![0; n * d]);
                 let mut own = streams.clone();
                 match random {
-                    RandomCoefficients::PerParticle => fill_pairs(&mut own, &mut pairs),
+                    RandomCoefficients::PerParticle => {
+                        let (r1, r2) = pairs.split_at_mut(n);
+                        fill_pairs(&mut own, r1, r2);
+                    }
                     RandomCoefficients::PerDimension => fill_rows(&mut own, &mut draws),
                 }
                 let rows = |widest: bool| -> Rows {
