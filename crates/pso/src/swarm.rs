@@ -1329,7 +1329,14 @@ mod tests {
     /// same as moving each particle alone from its stream (the parallel and sequential paths).
     #[test]
     fn dispatched_arithmetic_is_the_same_on_every_path() {
-        let (n, d) = (9, 11);
+        // Rows of 3 dimensions (no block of four), 11 (two blocks and three left over), 13 and
+        // 28 (seven blocks).
+        for d in [3, 11, 13, 28] {
+            same_arithmetic_on_every_path(9, d);
+        }
+    }
+
+    fn same_arithmetic_on_every_path(n: usize, d: usize) {
         let uneven: Vec<f64> = (0..d).map(|j| 0.5 + 0.25 * j as f64).collect();
         for (lower, upper) in [(vec![-2.0; d], vec![3.0; d]), (vec![-1.5; d], uneven)] {
             let bounds = Bounds::new(&lower, &upper, 0.2).expect("valid bounds");
@@ -1388,8 +1395,8 @@ mod tests {
                     }
                     (bits(&x), bits(&v), bits(&p), f)
                 };
-                assert_eq!(rows(true), alone);
-                assert_eq!(rows(false), alone);
+                assert_eq!(rows(true), alone, "d = {d}, widest, {random:?}");
+                assert_eq!(rows(false), alone, "d = {d}, baseline, {random:?}");
             }
             // Initial draws of particles 2..2 + n: one particle at a time from its stream, and
             // four at a time (two groups of four, with AVX2 and with AVX-512VL where there is;
