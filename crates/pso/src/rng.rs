@@ -74,28 +74,13 @@ pub(crate) fn fill_rows(streams: &mut [Stream], rows: &mut [u64]) {
         return; // nothing to draw (every particle warm-started, or zero-length rows)
     }
     let d = rows.len() / streams.len();
+    let op = FillRows { streams, rows, d };
     #[cfg(target_arch = "x86_64")]
-    {
-        if let Some(simd) = pulp::x86::V4::try_new() {
-            let op = FillRowsV3 {
-                simd,
-                streams,
-                rows,
-                d,
-            };
-            return pulp::Simd::vectorize(simd, op);
-        }
-        if let Some(simd) = pulp::x86::V3::try_new() {
-            let op = FillRowsV3 {
-                simd,
-                streams,
-                rows,
-                d,
-            };
-            return pulp::Simd::vectorize(simd, op);
-        }
-    }
-    fill_rows_one_by_one(streams, rows, d);
+    let op = match with_widest_lanes(op) {
+        Ok(()) => return,
+        Err(op) => op,
+    };
+    fill_rows_one_by_one(op.streams, op.rows, d);
 }
 
 fn fill_rows_one_by_one(streams: &mut [Stream], rows: &mut [u64], d: usize) {
@@ -108,28 +93,13 @@ fn fill_rows_one_by_one(streams: &mut [Stream], rows: &mut [u64], d: usize) {
 /// moves with `r` per particle); four streams side by side where the processor has AVX2, with
 /// AVX-512VL's generator operations where there are.
 pub(crate) fn fill_pairs(streams: &mut [Stream], r1: &mut [f64], r2: &mut [f64]) {
+    let op = FillPairs { streams, r1, r2 };
     #[cfg(target_arch = "x86_64")]
-    {
-        if let Some(simd) = pulp::x86::V4::try_new() {
-            let op = FillPairs {
-                simd,
-                streams,
-                r1,
-                r2,
-            };
-            return pulp::Simd::vectorize(simd, op);
-        }
-        if let Some(simd) = pulp::x86::V3::try_new() {
-            let op = FillPairs {
-                simd,
-                streams,
-                r1,
-                r2,
-            };
-            return pulp::Simd::vectorize(simd, op);
-        }
-    }
-    fill_pairs_one_by_one(streams, r1, r2);
+    let op = match with_widest_lanes(op) {
+        Ok(()) => return,
+        Err(op) => op,
+    };
+    fill_pairs_one_by_one(op.streams, op.r1, op.r2);
 }
 
 fn fill_pairs_one_by_one(streams: &mut [Stream], r1: &mut [f64], r2: &mut [f64]) {
@@ -142,21 +112,18 @@ fn fill_pairs_one_by_one(streams: &mut [Stream], r1: &mut [f64], r2: &mut [f64])
 /// two vectors are stored as they are, without shuffling them into pairs (and without two
 /// adjacent 256-bit stores, which LLVM merges into one 512-bit store when compiling for
 /// AVX-512: that slowed the whole solve).
-#[cfg(target_arch = "x86_64")]
-struct FillPairs<'a, L> {
-    simd: L,
+struct FillPairs<'a> {
     streams: &'a mut [Stream],
     r1: &'a mut [f64],
     r2: &'a mut [f64],
 }
 
 #[cfg(target_arch = "x86_64")]
-impl<L: LaneOps> pulp::WithSimd for FillPairs<'_, L> {
+impl LanesOp for FillPairs<'_> {
     type Output = ();
 
     #[inline(always)]
-    fn with_simd<S: pulp::Simd>(self, _: S) {
-        let simd = self.simd;
+    fn run<L: LaneOps>(self, simd: L) {
         let (groups, rest) = self.streams.as_chunks_mut::<4>();
         let (r1s, last1) = self.r1.as_chunks_mut::<4>();
         let (r2s, last2) = self.r2.as_chunks_mut::<4>();
@@ -170,23 +137,21 @@ impl<L: LaneOps> pulp::WithSimd for FillPairs<'_, L> {
     }
 }
 
-/// [`fill_rows`] with AVX2, or AVX-512VL's generator operations (`L`): lane `k` of each vector
-/// is stream `k` of a group of four.
-#[cfg(target_arch = "x86_64")]
-struct FillRowsV3<'a, L> {
-    simd: L,
+/// [`fill_rows`] four streams at a time: lane `k` of each vector is stream `k` of a group of
+/// four.
+struct FillRows<'a> {
     streams: &'a mut [Stream],
     rows: &'a mut [u64],
     d: usize,
 }
 
 #[cfg(target_arch = "x86_64")]
-impl<L: LaneOps> pulp::WithSimd for FillRowsV3<'_, L> {
+impl LanesOp for FillRows<'_> {
     type Output = ();
 
     #[inline(always)]
-    fn with_simd<S: pulp::Simd>(self, _: S) {
-        let (simd, d) = (self.simd, self.d);
+    fn run<L: LaneOps>(self, simd: L) {
+        let d = self.d;
         let mut groups = self.streams.as_chunks_mut::<4>().0.iter_mut();
         let mut blocks = self.rows.chunks_exact_mut(4 * d);
         for (g, block) in (&mut groups).zip(&mut blocks) {
@@ -207,6 +172,42 @@ impl<L: LaneOps> pulp::WithSimd for FillRowsV3<'_, L> {
         let done = 4 * (self.streams.len() / 4);
         let rest = &mut self.streams[done..];
         fill_rows_one_by_one(rest, blocks.into_remainder(), d);
+    }
+}
+
+/// An operation on groups of four streams side by side, for [`with_widest_lanes`]: `run` is
+/// compiled for the instructions of `L`.
+#[cfg(target_arch = "x86_64")]
+pub(crate) trait LanesOp {
+    type Output;
+    fn run<L: LaneOps>(self, lanes: L) -> Self::Output;
+}
+
+/// Runs `op` with the widest generator lanes the processor has (AVX-512VL's operations on
+/// 256-bit registers, else AVX2's); `op` back, not run, on a processor without AVX2.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+pub(crate) fn with_widest_lanes<O: LanesOp>(op: O) -> Result<O::Output, O> {
+    if let Some(simd) = pulp::x86::V4::try_new() {
+        return Ok(pulp::Simd::vectorize(simd, InLanes(op, simd)));
+    }
+    if let Some(simd) = pulp::x86::V3::try_new() {
+        return Ok(pulp::Simd::vectorize(simd, InLanes(op, simd)));
+    }
+    Err(op)
+}
+
+/// A [`LanesOp`] with its lanes, as pulp's operation.
+#[cfg(target_arch = "x86_64")]
+pub(crate) struct InLanes<O, L>(pub(crate) O, pub(crate) L);
+
+#[cfg(target_arch = "x86_64")]
+impl<O: LanesOp, L: LaneOps> pulp::WithSimd for InLanes<O, L> {
+    type Output = O::Output;
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) -> O::Output {
+        self.0.run(self.1)
     }
 }
 
@@ -595,13 +596,12 @@ mod tests {
             let streams: Vec<Stream> = (0..7).map(|i| particle_stream(13, i)).collect();
             let (mut together, mut alone) = (streams.clone(), streams);
             let mut rows = vec![0; 7 * 30];
-            let op = FillRowsV3 {
-                simd: ops,
+            let op = FillRows {
                 streams: &mut together,
                 rows: &mut rows,
                 d: 30,
             };
-            ops.vectorize(op);
+            ops.vectorize(InLanes(op, ops));
             for (stream, row) in alone.iter_mut().zip(rows.chunks_exact(30)) {
                 assert!(row.iter().all(|&u| u == stream.next_u64()));
             }

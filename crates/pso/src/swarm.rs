@@ -12,7 +12,9 @@ use rayon::prelude::*;
 use crate::objective::sanitize;
 use crate::options::{GbestUpdate, PsoOptions, RandomCoefficients};
 #[cfg(target_arch = "x86_64")]
-use crate::rng::{LaneOps, Lanes, TWO_POW_20, rows4, uniforms, with_exponent};
+use crate::rng::{
+    LaneOps, Lanes, LanesOp, TWO_POW_20, rows4, uniforms, with_exponent, with_widest_lanes,
+};
 use crate::rng::{Stream, fill_pairs, fill_rows, particle_stream, split_uniforms, uniform_pair};
 use crate::{BatchObjective, Objective, PsoError};
 
@@ -376,8 +378,7 @@ impl<'a> RowsOp<'a> for MoveRows<'a> {
 /// four dimensions, whose arithmetic is then that of [`place`] on four dimensions at once. The
 /// same numbers as [`start_particle`] for each.
 #[cfg(target_arch = "x86_64")]
-struct DrawRows<'a, L> {
-    simd: L,
+struct DrawRows<'a> {
     x: &'a mut [f64],
     v: &'a mut [f64],
     streams: &'a mut [Stream],
@@ -387,24 +388,24 @@ struct DrawRows<'a, L> {
 }
 
 #[cfg(target_arch = "x86_64")]
-impl<L: LaneOps> pulp::WithSimd for DrawRows<'_, L> {
+impl LanesOp for DrawRows<'_> {
     type Output = ();
 
     #[inline(always)]
-    fn with_simd<S: pulp::Simd>(self, _: S) {
+    fn run<L: LaneOps>(self, simd: L) {
         let bounds = self.bounds;
         match bounds.same {
-            Some(limit) => self.run(Same(limit)),
-            None => self.run(PerDim::of(bounds)),
+            Some(limit) => self.draw(simd, Same(limit)),
+            None => self.draw(simd, PerDim::of(bounds)),
         }
     }
 }
 
 #[cfg(target_arch = "x86_64")]
-impl<L: LaneOps> DrawRows<'_, L> {
+impl DrawRows<'_> {
     #[inline(always)]
-    fn run(self, limits: impl Limits) {
-        let (simd, d) = (self.simd, self.bounds.lower.len());
+    fn draw(self, simd: impl LaneOps, limits: impl Limits) {
+        let d = self.bounds.lower.len();
         let mut groups = self.streams.as_chunks_mut::<4>().0.iter_mut();
         let mut xs = self.x.chunks_exact_mut(4 * d);
         let mut vs = self.v.chunks_exact_mut(4 * d);
@@ -426,33 +427,6 @@ impl<L: LaneOps> DrawRows<'_, L> {
             lanes.store(simd, group);
         }
     }
-}
-
-/// [`DrawRows`] for the whole groups of four of particles `first..first + streams.len()` (rows
-/// of `x`, `v`): how many it started. (The rest are left to the caller, outside the vector
-/// context: compiled for AVX-512, the scalar draws become 512-bit code.)
-#[cfg(target_arch = "x86_64")]
-fn draw_groups<L: LaneOps>(
-    simd: L,
-    x: &mut [f64],
-    v: &mut [f64],
-    streams: &mut [Stream],
-    bounds: &Bounds,
-    seed: u64,
-    first: usize,
-) -> usize {
-    let (d, done) = (bounds.lower.len(), 4 * (streams.len() / 4));
-    let op = DrawRows {
-        simd,
-        x: &mut x[..done * d],
-        v: &mut v[..done * d],
-        streams: &mut streams[..done],
-        bounds,
-        seed,
-        first,
-    };
-    pulp::Simd::vectorize(simd, op);
-    done
 }
 
 /// [`place`] on four dimensions at once with AVX2: the same numbers, lane by lane.
@@ -1036,14 +1010,28 @@ impl Pso {
         let (x, v) = (&mut self.x[warm * d..], &mut self.v[warm * d..]);
         let streams = &mut self.streams[warm..];
         let (seed, first) = (start.seed, warm);
-        #[allow(unused_mut)]
-        let mut done = 0;
+        // Whole groups of four side by side where the processor has AVX2; the rest one by one,
+        // outside the vector context (compiled for AVX-512, the scalar draws became 512-bit
+        // code).
         #[cfg(target_arch = "x86_64")]
-        if let Some(simd) = pulp::x86::V4::try_new() {
-            done = draw_groups(simd, x, v, streams, b, seed, first);
-        } else if let Some(simd) = pulp::x86::V3::try_new() {
-            done = draw_groups(simd, x, v, streams, b, seed, first);
-        }
+        let done = {
+            let groups = 4 * (streams.len() / 4);
+            let op = DrawRows {
+                x: &mut x[..groups * d],
+                v: &mut v[..groups * d],
+                streams: &mut streams[..groups],
+                bounds: b,
+                seed,
+                first,
+            };
+            if with_widest_lanes(op).is_ok() {
+                groups
+            } else {
+                0
+            }
+        };
+        #[cfg(not(target_arch = "x86_64"))]
+        let done = 0;
         let rows = x[done * d..].chunks_exact_mut(d);
         let rows = rows.zip(v[done * d..].chunks_exact_mut(d));
         for (i, ((x, v), stream)) in rows.zip(&mut streams[done..]).enumerate() {
@@ -1266,9 +1254,12 @@ mod tests {
         v.iter().map(|x| x.to_bits()).collect()
     }
 
-    /// [`draw_groups`] with one of the lane implementations, on rows `x`, `v` and streams.
     #[cfg(target_arch = "x86_64")]
-    type DrawGroups<'a> = dyn Fn(&mut [f64], &mut [f64], &mut [Stream]) -> usize + 'a;
+    use crate::rng::InLanes;
+
+    /// [`DrawRows`] run with one of the lane implementations.
+    #[cfg(target_arch = "x86_64")]
+    type DrawGroups<'a> = dyn Fn(DrawRows<'_>) + 'a;
     type Rows = (Vec<u64>, Vec<u64>, Vec<u64>, Vec<bool>);
 
     /// The scan `first_minimum_below` stands for.
@@ -1412,22 +1403,30 @@ mod tests {
             }
             #[cfg(target_arch = "x86_64")]
             {
+                let (g, m) = (4 * (n / 4), 4 * (n / 4) * d);
                 let groups = |draw: &DrawGroups<'_>| {
                     let (mut xs, mut vs, mut together) =
                         (vec![0.0; n * d], vec![0.0; n * d], streams.clone());
-                    assert_eq!(draw(&mut xs, &mut vs, &mut together), 4 * (n / 4));
-                    let m = 4 * (n / 4) * d;
+                    let op = DrawRows {
+                        x: &mut xs[..m],
+                        v: &mut vs[..m],
+                        streams: &mut together[..g],
+                        bounds: &bounds,
+                        seed,
+                        first,
+                    };
+                    draw(op);
                     assert_eq!(
                         (bits(&xs[..m]), bits(&vs[..m])),
                         (bits(&x[..m]), bits(&v[..m]))
                     );
-                    assert_eq!(together[..4 * (n / 4)], alone[..4 * (n / 4)]);
+                    assert_eq!(together[..g], alone[..g]);
                 };
                 if let Some(simd) = pulp::x86::V3::try_new() {
-                    groups(&|x, v, s| draw_groups(simd, x, v, s, &bounds, seed, first));
+                    groups(&|op| pulp::Simd::vectorize(simd, InLanes(op, simd)));
                 }
                 if let Some(simd) = pulp::x86::V4::try_new() {
-                    groups(&|x, v, s| draw_groups(simd, x, v, s, &bounds, seed, first));
+                    groups(&|op| pulp::Simd::vectorize(simd, InLanes(op, simd)));
                 }
             }
         }
