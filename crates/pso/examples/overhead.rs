@@ -14,6 +14,9 @@
 //! replay reads them from L3 and the figure is meaningless (see `benches/pso.rs`). Prints the
 //! median over 7 repeats of `fastest solve batch − fastest replay batch` (15 alternating
 //! batches each), per particle update and as a fraction of the replay's time per evaluation.
+//!
+//! The figure moves by several ns with where the linker places the code;
+//! `scripts/overhead-layouts` measures it over several layouts of the same build.
 
 use pso::{Objective, Pso, PsoOptions};
 
