@@ -349,7 +349,30 @@ impl<'a> RowsOp<'a> for MoveRows<'a> {
 
     #[inline(always)]
     fn run(self, limits: impl Limits) {
-        let d = self.gbest.len();
+        self.rows::<0>(limits);
+    }
+}
+
+/// [`MoveRows`] whose rows are known to have `D` dimensions: the same operation, compiled for
+/// that length (see [`Pso::move_all`]).
+struct MoveRowsOf<'a, const D: usize>(MoveRows<'a>);
+
+impl<'a, const D: usize> RowsOp<'a> for MoveRowsOf<'a, D> {
+    fn bounds(&self) -> &'a Bounds {
+        self.0.bounds
+    }
+
+    #[inline(always)]
+    fn run(self, limits: impl Limits) {
+        self.0.rows::<D>(limits);
+    }
+}
+
+impl MoveRows<'_> {
+    /// The moves of rows of `D` dimensions, or of `gbest.len()` if `D = 0`.
+    #[inline(always)]
+    fn rows<const D: usize>(self, limits: impl Limits) {
+        let d = if D == 0 { self.gbest.len() } else { D };
         let rows = self.x.chunks_exact_mut(d).zip(self.v.chunks_exact_mut(d));
         let (r1s, r2s) = self.pairs.split_at(self.fresh.len());
         let bests = self.pbest.chunks_exact_mut(d).zip(self.fresh.iter_mut());
@@ -372,7 +395,7 @@ impl<'a> RowsOp<'a> for MoveRows<'a> {
 }
 
 /// Algorithm 2 line 2 for particles `first..` (none of them warm-started, a multiple of four:
-/// see [`draw_groups`]), four at a time in AVX2 registers (the generator with AVX-512VL's
+/// see [`Pso::start_all`]), four at a time in AVX2 registers (the generator with AVX-512VL's
 /// operations where there are, [`LaneOps`]): their streams are seeded side by side
 /// ([`Lanes::seeded`]), and each four draws of four particles are transposed into four rows of
 /// four dimensions, whose arithmetic is then that of [`place`] on four dimensions at once. The
@@ -1079,7 +1102,7 @@ impl Pso {
             }
             RandomCoefficients::PerDimension => fill_rows(&mut self.streams, &mut self.draws),
         }
-        dispatch(MoveRows {
+        let rows = MoveRows {
             x: &mut self.x,
             v: &mut self.v,
             pbest: &mut self.pbest,
@@ -1089,7 +1112,22 @@ impl Pso {
             k,
             pairs: &self.pairs,
             draws: &self.draws,
-        });
+        };
+        // Rows of `4·n` dimensions, `n ≤ 12` (the DMPC agent's: four wheel torques for each
+        // step of its horizon), with `r` per particle, are moved by code compiled for their
+        // length: straight-line vector code, where a loop over a row of unknown length spends a
+        // counter, a compare and a branch on every four dimensions and checks for a remainder
+        // (28 dimensions: 13 % fewer instructions per solve). Each length is its own dispatched
+        // function: inlined into one, LLVM no longer unrolls them.
+        macro_rules! by_length {
+            ($($d:literal)*) => {
+                match (self.dim, k.random) {
+                    $(($d, RandomCoefficients::PerParticle) => dispatch(MoveRowsOf::<$d>(rows)),)*
+                    _ => dispatch(rows),
+                }
+            };
+        }
+        by_length!(4 8 12 16 20 24 28 32 36 40 44 48);
     }
 
     /// Evaluates every particle and updates the personal bests.
@@ -1320,9 +1358,9 @@ mod tests {
     /// same as moving each particle alone from its stream (the parallel and sequential paths).
     #[test]
     fn dispatched_arithmetic_is_the_same_on_every_path() {
-        // Rows of 3 dimensions (no block of four), 11 (two blocks and three left over), 13 and
-        // 28 (seven blocks).
-        for d in [3, 11, 13, 28] {
+        // Rows of 3 dimensions (no block of four), 11 (two blocks and three left over), 12 and
+        // 28 (also moved by code compiled for their length), 13.
+        for d in [3, 11, 12, 13, 28] {
             same_arithmetic_on_every_path(9, d);
         }
     }
@@ -1365,7 +1403,9 @@ mod tests {
                     }
                     RandomCoefficients::PerDimension => fill_rows(&mut own, &mut draws),
                 }
-                let rows = |widest: bool| -> Rows {
+                // `wide`: 0 baseline, 1 the dispatched loop (AVX2 where there is one), 2 as
+                // `move_all` dispatches (for 12 and 28 dimensions, compiled for the length).
+                let rows = |wide: u8| -> Rows {
                     let (mut x, mut v, mut p, mut f) =
                         (x0.clone(), v0.clone(), p0.clone(), fresh0.clone());
                     let op = MoveRows {
@@ -1379,15 +1419,17 @@ mod tests {
                         pairs: &pairs,
                         draws: &draws,
                     };
-                    if widest {
-                        dispatch(op);
-                    } else {
-                        pulp::Simd::vectorize(pulp::Scalar::new(), Dispatched(op));
+                    match (wide, d) {
+                        (0, _) => pulp::Simd::vectorize(pulp::Scalar::new(), Dispatched(op)),
+                        (2, 12) => dispatch(MoveRowsOf::<12>(op)),
+                        (2, 28) => dispatch(MoveRowsOf::<28>(op)),
+                        _ => dispatch(op),
                     }
                     (bits(&x), bits(&v), bits(&p), f)
                 };
-                assert_eq!(rows(true), alone, "d = {d}, widest, {random:?}");
-                assert_eq!(rows(false), alone, "d = {d}, baseline, {random:?}");
+                for wide in 0..3 {
+                    assert_eq!(rows(wide), alone, "d = {d}, path {wide}, {random:?}");
+                }
             }
             // Initial draws of particles 2..2 + n: one particle at a time from its stream, and
             // four at a time (two groups of four, with AVX2 and with AVX-512VL where there is;
