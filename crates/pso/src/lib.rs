@@ -30,7 +30,7 @@
 //! - **Speed**: where the processor has AVX2 (chosen at run time), the serial paths seed and
 //!   draw the initial swarm four particles at a time in integer vectors, and the synchronous
 //!   and batch paths draw a round's `r1`, `r2` the same way and then run the round's moves
-//!   compiled for AVX2. Where there is AVX-512 as well, the generator steps use its rotate,
+//!   compiled for AVX2 (for rows of `4·n` dimensions, `n ≤ 12`, compiled for that length). Where there is AVX-512 as well, the generator steps use its rotate,
 //!   three-way xor and 64-bit multiply on the same 256-bit registers (never 512-bit ones: they
 //!   slowed the objective evaluated between the rounds). Every path gives the same bits (no
 //!   fused multiply-add is ever formed, and the vector uniforms are exact), so results do not

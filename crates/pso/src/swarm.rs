@@ -373,6 +373,7 @@ impl MoveRows<'_> {
     #[inline(always)]
     fn rows<const D: usize>(self, limits: impl Limits) {
         let d = if D == 0 { self.gbest.len() } else { D };
+        debug_assert_eq!(d, self.gbest.len(), "rows of {D} dimensions expected");
         let rows = self.x.chunks_exact_mut(d).zip(self.v.chunks_exact_mut(d));
         let (r1s, r2s) = self.pairs.split_at(self.fresh.len());
         let bests = self.pbest.chunks_exact_mut(d).zip(self.fresh.iter_mut());
@@ -1117,8 +1118,8 @@ impl Pso {
         // step of its horizon), with `r` per particle, are moved by code compiled for their
         // length: straight-line vector code, where a loop over a row of unknown length spends a
         // counter, a compare and a branch on every four dimensions and checks for a remainder
-        // (28 dimensions: 13 % fewer instructions per solve). Each length is its own dispatched
-        // function: inlined into one, LLVM no longer unrolls them.
+        // (28 dimensions: 9–14 % fewer instructions per solve). Each length is its own dispatched
+        // function: inlined into one, LLVM no longer unrolled them.
         macro_rules! by_length {
             ($($d:literal)*) => {
                 match (self.dim, k.random) {
