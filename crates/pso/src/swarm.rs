@@ -286,8 +286,8 @@ fn move_within(
 
 /// The moves of a whole swarm whose random numbers are already drawn (`pairs[i]` is particle
 /// `i`'s `(r1, r2)`, or row `i` of `draws` its draws per dimension), as one operation for
-/// [`dispatch`]: compiled for the widest vector instructions the processor has (AVX2 where
-/// there is one) instead of baseline SSE2, twice the dimensions per instruction.
+/// [`dispatch`]: compiled for AVX2 where there is one instead of baseline SSE2, twice the
+/// dimensions per instruction.
 /// The numbers are the same either way: Rust never fuses a multiply and an add, and packed
 /// operations round exactly as scalar ones. (The generators stay in baseline code: they are
 /// scalar integer work, which wider vectors do not speed up and LLVM's vectoriser slows down.)
@@ -310,8 +310,8 @@ trait RowsOp<'a> {
     fn run(self, limits: impl Limits);
 }
 
-/// Runs `op` compiled for the widest vector instructions the processor has, with the limits in
-/// registers if the box has the same bounds in every dimension.
+/// Runs `op` compiled for AVX2 where the processor has it (baseline code otherwise), with the
+/// limits in registers if the box has the same bounds in every dimension.
 #[inline(always)]
 fn dispatch<'a>(op: impl RowsOp<'a>) {
     // AVX2 at most, not pulp's widest: compiled for AVX-512, LLVM vectorises the moves in
