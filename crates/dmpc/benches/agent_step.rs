@@ -2,8 +2,8 @@
 //! three neighbours' messages, two obstacles (Example 1's). Also a 4-robot, 12 s closed-loop run.
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use dmpc::reference::Reference;
-use dmpc::{
+use mwmr_dmpc::reference::Reference;
+use mwmr_dmpc::{
     Agent, AgentMessage, Compensator, ControllerKind, DmpcSettings, Formation, Observation,
     Obstacle, PsoDmpc, RobotSpec, Scenario, run,
 };
@@ -36,7 +36,7 @@ fn agent_step(c: &mut Criterion) {
     let model = RobotModel::new(RobotParams::default()).expect("paper parameters");
     let dmpc = DmpcSettings::default();
     let controller =
-        PsoDmpc::new(1, model.clone(), &dmpc, &pso::PsoOptions::default(), 1).expect("valid");
+        PsoDmpc::new(1, model.clone(), &dmpc, &mwmr_pso::PsoOptions::default(), 1).expect("valid");
     let compensator =
         Compensator::new(model.clone(), &Default::default()).expect("valid compensator");
     let mut agent = Agent::new(
@@ -144,7 +144,7 @@ fn parts(c: &mut Criterion) {
     c.bench_function("model_predict", |b| {
         b.iter(|| model.predict(black_box(&state), black_box(&u), dmpc_integrator()))
     });
-    let mut problem = dmpc::Problem::new(model, &DmpcSettings::default()).expect("valid");
+    let mut problem = mwmr_dmpc::Problem::new(model, &DmpcSettings::default()).expect("valid");
     let reference = Reference::Line {
         start: [2.0, 2.0],
         velocity: [1.0, 1.0],

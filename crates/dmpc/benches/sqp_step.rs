@@ -11,10 +11,10 @@
 mod gap_problems;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use dmpc::sqp::{SqpController, SqpSettings};
-use dmpc::{Controller, DmpcSettings, Plan, Problem};
+use mwmr_dmpc::sqp::{SqpController, SqpSettings};
+use mwmr_dmpc::{Controller, DmpcSettings, Plan, Problem};
 use mwmr_model::{RobotModel, RobotParams};
-use pso::{Pso, PsoOptions};
+use mwmr_pso::{Pso, PsoOptions};
 use std::hint::black_box;
 
 fn bench(c: &mut Criterion) {

@@ -19,10 +19,10 @@
 #[path = "../benches/support/gap_problems.rs"]
 mod gap_problems;
 
-use dmpc::sqp::{SqpController, SqpSettings};
-use dmpc::{Controller, DmpcSettings, Plan, Problem};
+use mwmr_dmpc::sqp::{SqpController, SqpSettings};
+use mwmr_dmpc::{Controller, DmpcSettings, Plan, Problem};
 use mwmr_model::{RobotModel, RobotParams};
-use pso::{Pso, PsoOptions};
+use mwmr_pso::{Pso, PsoOptions};
 use std::time::Instant;
 
 const SEEDS: u64 = 5;
@@ -66,7 +66,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             let t0 = Instant::now();
             let stats = sqp.solve(&obs, &mut plan);
             cold_us.push(t0.elapsed().as_secs_f64() * 1e6);
-            if stats.status == dmpc::SolveStatus::Fallback {
+            if stats.status == mwmr_dmpc::SolveStatus::Fallback {
                 fallbacks += 1;
             }
             sqp_costs.push(stats.cost);
@@ -224,7 +224,7 @@ fn sqp_only(
             r.sqp += stats.evaluations;
             r.qp += qp;
             r.cost += stats.cost;
-            r.fallbacks += usize::from(stats.status == dmpc::SolveStatus::Fallback);
+            r.fallbacks += usize::from(stats.status == mwmr_dmpc::SolveStatus::Fallback);
 
             // The default: three descents (random, shifted — here the problem's own solution
             // shifted, as the controller has solved before —, zero).
@@ -248,7 +248,7 @@ fn sqp_only(
             r.sqp += mstats.evaluations;
             r.qp += qp;
             r.cost += mstats.cost;
-            r.fallbacks += usize::from(mstats.status == dmpc::SolveStatus::Fallback);
+            r.fallbacks += usize::from(mstats.status == mwmr_dmpc::SolveStatus::Fallback);
 
             let u = sqp.solution();
             let dim = u.len();
@@ -275,7 +275,7 @@ fn sqp_only(
             r.sqp += iters;
             r.qp += qp;
             r.cost += problem.cost(&sol);
-            r.fallbacks += usize::from(status == dmpc::SolveStatus::Fallback);
+            r.fallbacks += usize::from(status == mwmr_dmpc::SolveStatus::Fallback);
         }
         let k = SEEDS as f64;
         let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;

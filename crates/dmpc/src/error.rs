@@ -1,7 +1,7 @@
 //! The crate's error type.
 
 use mwmr_model::ModelError;
-use pso::PsoError;
+use mwmr_pso::PsoError;
 
 /// Errors of the DMPC crate. Bad input is an error; a solver that stops early is a
 /// [`crate::controller::SolveStatus`], not an error.

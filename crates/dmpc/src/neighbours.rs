@@ -13,7 +13,7 @@
 //! predicts). It is read at step `k + 1`.
 //!
 //! ```
-//! use dmpc::neighbours::NeighbourGrid;
+//! use mwmr_dmpc::neighbours::NeighbourGrid;
 //! let positions = [[0.0, 0.0], [4.0, 0.0], [10.0, 0.0]];
 //! let mut grid = NeighbourGrid::new(5.0)?;
 //! grid.rebuild(&positions);
@@ -22,7 +22,7 @@
 //! assert_eq!(out, vec![1]);
 //! grid.neighbours_into(2, &positions, &mut out);
 //! assert!(out.is_empty());
-//! # Ok::<(), dmpc::DmpcError>(())
+//! # Ok::<(), mwmr_dmpc::DmpcError>(())
 //! ```
 
 use crate::error::DmpcError;

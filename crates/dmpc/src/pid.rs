@@ -182,8 +182,8 @@ fn firas(gain: f64, rho: f64, rho0: f64) -> f64 {
 /// The PID baseline controller of one robot (see the module docs).
 ///
 /// ```
-/// use dmpc::{Controller, Observation, Plan, Reference, DmpcSettings};
-/// use dmpc::pid::{PidController, PidSettings};
+/// use mwmr_dmpc::{Controller, Observation, Plan, Reference, DmpcSettings};
+/// use mwmr_dmpc::pid::{PidController, PidSettings};
 /// use mwmr_model::{RobotModel, RobotParams, State};
 /// let model = RobotModel::new(RobotParams::default())?;
 /// let mut pid = PidController::new(1, model, &DmpcSettings::default(), &PidSettings::default())?;
@@ -194,7 +194,7 @@ fn firas(gain: f64, rho: f64, rho0: f64) -> f64 {
 /// let mut plan = Plan::default();
 /// pid.solve(&obs, &mut plan);
 /// assert!(plan.controls[0].iter().all(|u| *u > 0.0)); // forward, towards x = 1
-/// # Ok::<(), dmpc::DmpcError>(())
+/// # Ok::<(), mwmr_dmpc::DmpcError>(())
 /// ```
 #[derive(Debug)]
 pub struct PidController {

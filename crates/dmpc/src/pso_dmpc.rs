@@ -25,7 +25,7 @@ use crate::error::DmpcError;
 use crate::messages::RobotId;
 use crate::settings::DmpcSettings;
 use mwmr_model::{RobotModel, State, Torque};
-use pso::{Pso, PsoOptions};
+use mwmr_pso::{Pso, PsoOptions};
 
 /// SplitMix64's finaliser: a bijective 64-bit mix.
 pub fn splitmix64(mut z: u64) -> u64 {
@@ -64,11 +64,11 @@ impl PsoDmpc {
     /// options or an empty torque box.
     ///
     /// ```
-    /// use dmpc::{Controller, Observation, Plan, pso_dmpc::PsoDmpc, DmpcSettings};
-    /// use dmpc::reference::Reference;
+    /// use mwmr_dmpc::{Controller, Observation, Plan, pso_dmpc::PsoDmpc, DmpcSettings};
+    /// use mwmr_dmpc::reference::Reference;
     /// use mwmr_model::{RobotModel, RobotParams, State};
     /// let model = RobotModel::new(RobotParams::default())?;
-    /// let mut c = PsoDmpc::new(1, model, &DmpcSettings::default(), &pso::PsoOptions::default(), 7)?;
+    /// let mut c = PsoDmpc::new(1, model, &DmpcSettings::default(), &mwmr_pso::PsoOptions::default(), 7)?;
     /// let reference = Reference::Line { start: [0.0, 0.0], velocity: [0.5, 0.0], heading: 0.0 };
     /// let state = State::default();
     /// let obs = Observation { id: 1, step: 0, time: 0.0, state: &state, offset: [0.0, 0.0],

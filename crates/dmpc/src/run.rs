@@ -111,8 +111,8 @@ pub fn build_controller(
 /// scenario (never a panic).
 ///
 /// ```
-/// use dmpc::{RobotSpec, Scenario, ControllerKind, Formation, run::run};
-/// use dmpc::reference::Reference;
+/// use mwmr_dmpc::{RobotSpec, Scenario, ControllerKind, Formation, run::run};
+/// use mwmr_dmpc::reference::Reference;
 /// let scenario = Scenario {
 ///     duration: 0.1,
 ///     robots: vec![RobotSpec { id: 1, position: [0.0, 0.0], heading: 0.0, velocity: [0.0, 0.0],
@@ -124,7 +124,7 @@ pub fn build_controller(
 /// let record = run(&scenario, ControllerKind::Pso, 1, &mut |_, _| true)?;
 /// assert_eq!(record.summary.steps, 4);
 /// assert_eq!(record.states.len(), 5);
-/// # Ok::<(), dmpc::DmpcError>(())
+/// # Ok::<(), mwmr_dmpc::DmpcError>(())
 /// ```
 pub fn run(
     scenario: &Scenario,

@@ -10,7 +10,7 @@ use crate::reference::{PathSegment, Reference};
 use crate::settings::{CompensatorSettings, ControllerKind, DmpcSettings};
 use crate::sqp::SqpSettings;
 use mwmr_model::{PlantSettings, RobotParams};
-use pso::PsoOptions;
+use mwmr_pso::PsoOptions;
 use serde::{Deserialize, Serialize};
 
 /// One robot's initial condition (Tables 2, 5, 8).
@@ -200,7 +200,7 @@ impl Scenario {
     /// messages.
     ///
     /// ```
-    /// use dmpc::Scenario;
+    /// use mwmr_dmpc::Scenario;
     /// let text = r#"
     /// name = "two"
     /// [[robots]]
@@ -755,9 +755,9 @@ fn dmpc_error(section: &str, e: &crate::DmpcError) -> ScenarioError {
     }
 }
 
-fn pso_error(e: &pso::PsoError) -> ScenarioError {
+fn pso_error(e: &mwmr_pso::PsoError) -> ScenarioError {
     match e {
-        pso::PsoError::InvalidOption {
+        mwmr_pso::PsoError::InvalidOption {
             field,
             expected,
             found,

@@ -265,7 +265,7 @@ pub(crate) fn clearance_and_normal(o: &Obstacle, p: &Vector2<f64>) -> (f64, Vect
 /// The prediction model with its analytic Jacobians (see the module docs for the derivation).
 ///
 /// ```
-/// use dmpc::sqp::Linearization;
+/// use mwmr_dmpc::sqp::Linearization;
 /// use mwmr_model::{Integrator, RobotModel, RobotParams, State, Torque};
 /// let model = RobotModel::new(RobotParams::default())?;
 /// let lin = Linearization::new(model.clone());
@@ -670,8 +670,8 @@ enum Outcome {
 /// The SQP-DMPC controller of one robot (see the module docs).
 ///
 /// ```
-/// use dmpc::{Controller, Observation, Plan, Reference, DmpcSettings, SolveStatus};
-/// use dmpc::sqp::{SqpController, SqpSettings};
+/// use mwmr_dmpc::{Controller, Observation, Plan, Reference, DmpcSettings, SolveStatus};
+/// use mwmr_dmpc::sqp::{SqpController, SqpSettings};
 /// use mwmr_model::{RobotModel, RobotParams, State};
 /// let model = RobotModel::new(RobotParams::default())?;
 /// let mut sqp = SqpController::new(1, model, &DmpcSettings::default(), &SqpSettings::default(), 7)?;
@@ -683,7 +683,7 @@ enum Outcome {
 /// let stats = sqp.solve(&obs, &mut plan);
 /// assert_ne!(stats.status, SolveStatus::Fallback);
 /// assert!(plan.states[7].pose.x > 0.0); // it follows the reference forward
-/// # Ok::<(), dmpc::DmpcError>(())
+/// # Ok::<(), mwmr_dmpc::DmpcError>(())
 /// ```
 #[derive(Debug)]
 pub struct SqpController {

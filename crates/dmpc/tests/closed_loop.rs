@@ -5,11 +5,11 @@
 mod common;
 
 use common::{exact_plant, lone_leader, position_rms_after, robot};
-use dmpc::reference::Reference;
-use dmpc::{ControllerKind, Formation, Scenario, run};
+use mwmr_dmpc::reference::Reference;
+use mwmr_dmpc::{ControllerKind, Formation, Scenario, run};
 use std::f64::consts::FRAC_PI_2;
 
-fn go(s: &Scenario) -> dmpc::RunRecord {
+fn go(s: &Scenario) -> mwmr_dmpc::RunRecord {
     run(s, ControllerKind::Pso, 3, &mut |_, _| true).expect("scenario is valid")
 }
 
@@ -41,11 +41,11 @@ fn lone_leader_tracks_a_line() {
 const HEADING_BOUND: f64 = 0.08;
 
 /// RMS of the wrapped heading error of robot 0 over samples at `t >= t0`.
-fn heading_rms_after(rec: &dmpc::RunRecord, t0: f64) -> f64 {
+fn heading_rms_after(rec: &mwmr_dmpc::RunRecord, t0: f64) -> f64 {
     let (mut sum, mut n) = (0.0, 0.0);
     for (k, t) in rec.time.iter().enumerate() {
         if *t >= t0 {
-            let e = dmpc::cost::wrap_angle(rec.states[k][0].pose.z - rec.desired[k][0].z);
+            let e = mwmr_dmpc::cost::wrap_angle(rec.states[k][0].pose.z - rec.desired[k][0].z);
             sum += e * e;
             n += 1.0;
         }
@@ -169,7 +169,7 @@ fn a_formation_change_moves_the_followers_to_their_new_slots() {
         ],
         formation: Formation {
             offsets: vec![[0.0, 0.0], [-0.7, 0.5], [-0.7, -0.5]],
-            changes: vec![dmpc::FormationChange {
+            changes: vec![mwmr_dmpc::FormationChange {
                 time: 1.5,
                 offsets: new.clone(),
             }],
@@ -213,7 +213,7 @@ fn square_on_the_line(leader_gain: f64) -> Scenario {
     let robots = offsets
         .iter()
         .enumerate()
-        .map(|(i, h)| dmpc::RobotSpec {
+        .map(|(i, h)| mwmr_dmpc::RobotSpec {
             velocity: [1.0, 1.0],
             ..robot(i as u32 + 1, [2.0 + h[0], 2.0 + h[1]], heading, i == 0)
         })
@@ -246,7 +246,7 @@ fn a_square_of_four_keeps_its_common_heading() {
     // paper's d_i = 1 the common mode is barely anchored and the four headings drift together:
     // at least twice the heading error.
     let rec = go(&square_on_the_line(
-        dmpc::DmpcSettings::default().leader_gain,
+        mwmr_dmpc::DmpcSettings::default().leader_gain,
     ));
     let theta = rec.summary.rms.theta;
     let pos = position_rms_after(&rec, 1.0);

@@ -4,8 +4,8 @@
 mod common;
 
 use common::{lone_leader, position_rms_after};
-use dmpc::reference::Reference;
-use dmpc::{ControllerKind, run};
+use mwmr_dmpc::reference::Reference;
+use mwmr_dmpc::{ControllerKind, run};
 use mwmr_model::PlantSettings;
 
 fn rms(seed: u64, enabled: bool) -> f64 {

@@ -4,9 +4,9 @@
 mod common;
 
 use common::robot;
-use dmpc::reference::Reference;
-use dmpc::run::run_with;
-use dmpc::{
+use mwmr_dmpc::reference::Reference;
+use mwmr_dmpc::run::run_with;
+use mwmr_dmpc::{
     AgentMessage, Controller, DmpcError, Formation, Observation, Plan, PsoDmpc, Scenario,
     SolveStats,
 };
@@ -74,7 +74,7 @@ fn record(s: &Scenario) -> Vec<Vec<Seen>> {
         .map(|_| Arc::new(Mutex::new(Vec::new())))
         .collect();
     let make = |i: usize,
-                spec: &dmpc::RobotSpec,
+                spec: &mwmr_dmpc::RobotSpec,
                 model: RobotModel|
      -> Result<Box<dyn Controller>, DmpcError> {
         Ok(Box::new(Recorder {

@@ -3,8 +3,8 @@
 //! model's.
 #![deny(clippy::float_cmp)]
 
-use dmpc::pid::{PidController, PidSettings};
-use dmpc::{Controller, DmpcSettings, Observation, Plan, Reference};
+use mwmr_dmpc::pid::{PidController, PidSettings};
+use mwmr_dmpc::{Controller, DmpcSettings, Observation, Plan, Reference};
 use mwmr_model::{Integrator, Pose, RobotModel, RobotParams, State};
 
 fn model() -> RobotModel {

@@ -3,8 +3,8 @@
 mod common;
 
 use common::{lone_leader, robot};
-use dmpc::reference::Reference;
-use dmpc::{ControllerKind, DmpcError, run};
+use mwmr_dmpc::reference::Reference;
+use mwmr_dmpc::{ControllerKind, DmpcError, run};
 
 fn line() -> Reference {
     Reference::Line {

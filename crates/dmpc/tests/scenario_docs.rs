@@ -2,7 +2,7 @@
 //! every section, both obstacle shapes, a path reference and a formation change, written back
 //! by `to_toml_string`, must all appear in it.
 
-use dmpc::{Obstacle, Scenario};
+use mwmr_dmpc::{Obstacle, Scenario};
 use std::path::Path;
 
 fn keys(v: &toml::Value, out: &mut Vec<String>) {

@@ -1,7 +1,7 @@
 //! No input makes the scenario loader panic: random bytes, and random mutations of the example
 //! files (byte flips, deletions, duplicated lines, numbers replaced by extremes).
 
-use dmpc::Scenario;
+use mwmr_dmpc::Scenario;
 use proptest::prelude::*;
 
 fn examples() -> Vec<String> {

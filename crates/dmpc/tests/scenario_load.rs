@@ -4,7 +4,7 @@
 #![deny(clippy::float_cmp)]
 
 use approx::assert_relative_eq;
-use dmpc::{Obstacle, Reference, Scenario, ScenarioError};
+use mwmr_dmpc::{Obstacle, Reference, Scenario, ScenarioError};
 use std::path::PathBuf;
 
 fn example(n: u32) -> PathBuf {
@@ -147,7 +147,7 @@ fn example3_patterns_and_path_clear_the_obstacles() {
     if let Some(Reference::Path { segments, .. }) = &s.reference {
         let semis = segments
             .iter()
-            .filter(|g| matches!(g, dmpc::PathSegment::Arc { angle, .. } if (angle.abs() - std::f64::consts::PI).abs() < 1e-12))
+            .filter(|g| matches!(g, mwmr_dmpc::PathSegment::Arc { angle, .. } if (angle.abs() - std::f64::consts::PI).abs() < 1e-12))
             .count();
         assert_eq!(semis, 2);
     }
@@ -171,8 +171,8 @@ fn example3_patterns_and_path_clear_the_obstacles() {
 #[test]
 fn minimal_scenario_takes_the_papers_defaults() {
     let s = Scenario::from_toml_str(MINIMAL, "m.toml").expect("valid");
-    assert_eq!(s.dmpc, dmpc::DmpcSettings::default());
-    assert_eq!(s.pso, pso::PsoOptions::default());
+    assert_eq!(s.dmpc, mwmr_dmpc::DmpcSettings::default());
+    assert_eq!(s.pso, mwmr_pso::PsoOptions::default());
     assert_eq!(s.robot, mwmr_model::RobotParams::default());
     assert_relative_eq!(s.robots[1].velocity[0], 0.0);
     assert_eq!(s.paper_table, None);

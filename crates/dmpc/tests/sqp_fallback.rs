@@ -3,8 +3,8 @@
 //! zero torques at the first solve) with `SolveStatus::Fallback`.
 #![deny(clippy::float_cmp)]
 
-use dmpc::sqp::{SqpController, SqpSettings};
-use dmpc::{
+use mwmr_dmpc::sqp::{SqpController, SqpSettings};
+use mwmr_dmpc::{
     AgentMessage, Controller, DmpcSettings, Observation, Obstacle, Plan, Reference, SolveStatus,
 };
 use mwmr_model::{Pose, RobotModel, RobotParams, State, WheelSpeeds};

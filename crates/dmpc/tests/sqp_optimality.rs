@@ -5,11 +5,11 @@
 //! (26), is tiny against the gradient at the start.
 #![deny(clippy::float_cmp)]
 
-use dmpc::sqp::{SqpController, SqpSettings};
-use dmpc::{Controller, DmpcSettings, Observation, Plan, Problem, Reference, SolveStatus};
+use mwmr_dmpc::sqp::{SqpController, SqpSettings};
+use mwmr_dmpc::{Controller, DmpcSettings, Observation, Plan, Problem, Reference, SolveStatus};
 use mwmr_model::nalgebra::Vector3;
 use mwmr_model::{Pose, RobotModel, RobotParams, State};
-use pso::{Pso, PsoOptions};
+use mwmr_pso::{Pso, PsoOptions};
 
 fn setup() -> (RobotModel, DmpcSettings, State, Reference) {
     let model = RobotModel::new(RobotParams::default()).expect("paper parameters are valid");
@@ -137,7 +137,7 @@ fn penalty_curvature_changes_the_path_not_the_optimum() {
     // optimum presses against the penalty (33). With and without the distances' curvature in
     // the Hessian, SQP from the same start reaches the same cost.
     let (model, dmpc, state, reference) = setup();
-    let obstacles = [dmpc::Obstacle::Circle {
+    let obstacles = [mwmr_dmpc::Obstacle::Circle {
         center: [2.35, 2.05],
         radius: 0.1,
     }];

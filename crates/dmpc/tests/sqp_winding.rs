@@ -10,8 +10,8 @@
 mod common;
 
 use common::{exact_plant, robot};
-use dmpc::reference::Reference;
-use dmpc::{ControllerKind, Formation, Obstacle, Scenario};
+use mwmr_dmpc::reference::Reference;
+use mwmr_dmpc::{ControllerKind, Formation, Obstacle, Scenario};
 use mwmr_model::{RobotModel, RobotParams};
 
 fn model() -> RobotModel {
@@ -50,7 +50,7 @@ fn sqp_passes_an_obstacle_beside_its_line_without_spinning() {
         plant: exact_plant(),
         ..Scenario::default()
     };
-    let record = dmpc::run(&scenario, ControllerKind::Sqp, 2, &mut |_, _| true).expect("runs");
+    let record = mwmr_dmpc::run(&scenario, ControllerKind::Sqp, 2, &mut |_, _| true).expect("runs");
     let model = model();
     let mut max_omega = 0.0_f64;
     let mut min_clearance = f64::INFINITY;

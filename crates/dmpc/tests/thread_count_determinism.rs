@@ -3,8 +3,8 @@
 mod common;
 
 use common::robot;
-use dmpc::reference::Reference;
-use dmpc::{ControllerKind, Formation, Obstacle, Scenario, run};
+use mwmr_dmpc::reference::Reference;
+use mwmr_dmpc::{ControllerKind, Formation, Obstacle, Scenario, run};
 
 fn scenario() -> Scenario {
     Scenario {
@@ -33,7 +33,7 @@ fn scenario() -> Scenario {
     }
 }
 
-fn in_pool(threads: usize) -> dmpc::RunRecord {
+fn in_pool(threads: usize) -> mwmr_dmpc::RunRecord {
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()

@@ -1,8 +1,8 @@
 //! Measurements behind the choices in `docs/paper-map.md` (run with `--ignored --nocapture`).
 mod common;
 use common::*;
-use dmpc::reference::Reference;
-use dmpc::{ControllerKind, run};
+use mwmr_dmpc::reference::Reference;
+use mwmr_dmpc::{ControllerKind, run};
 
 #[test]
 #[ignore = "measurement, prints figures"]
@@ -30,7 +30,7 @@ fn diag_line() {
     println!("{:?}", rec.summary);
 }
 
-fn line_uncertain(seed: u64) -> dmpc::Scenario {
+fn line_uncertain(seed: u64) -> mwmr_dmpc::Scenario {
     let r = Reference::Line {
         start: [0.0, 0.0],
         velocity: [0.3, 0.4],
@@ -42,7 +42,7 @@ fn line_uncertain(seed: u64) -> dmpc::Scenario {
     s
 }
 
-fn mean_rms(f: &dyn Fn(&mut dmpc::Scenario), seeds: &[u64]) -> (f64, f64) {
+fn mean_rms(f: &dyn Fn(&mut mwmr_dmpc::Scenario), seeds: &[u64]) -> (f64, f64) {
     let mut pos = 0.0;
     let mut th = 0.0;
     for &seed in seeds {
@@ -58,7 +58,7 @@ fn mean_rms(f: &dyn Fn(&mut dmpc::Scenario), seeds: &[u64]) -> (f64, f64) {
 #[test]
 #[ignore = "measurement, prints figures"]
 fn compensator_gains() {
-    use dmpc::CompensatorRate::*;
+    use mwmr_dmpc::CompensatorRate::*;
     let seeds = [1, 2, 3, 4, 5, 6];
     let (p, t) = mean_rms(&|s| s.compensator.enabled = false, &seeds);
     println!("off: pos {p:.4} m, theta {t:.4}");
@@ -122,7 +122,7 @@ fn dmpc_choices() {
 // gain (docs/paper-map.md, "Leader gain d_i in (31)"). Run with
 // `cargo test --release -p mwmr-dmpc --test tuning wobble_ -- --ignored --nocapture`.
 
-use dmpc::{Controller, Observation, Plan, PsoDmpc, Scenario, SolveStats};
+use mwmr_dmpc::{Controller, Observation, Plan, PsoDmpc, Scenario, SolveStats};
 use mwmr_model::RobotModel;
 use std::sync::{Arc, Mutex};
 
@@ -159,7 +159,7 @@ impl Controller for Oracle {
 #[derive(Debug)]
 struct Logger {
     inner: PsoDmpc,
-    log: Arc<Mutex<Vec<(u64, dmpc::AgentMessage)>>>,
+    log: Arc<Mutex<Vec<(u64, mwmr_dmpc::AgentMessage)>>>,
 }
 
 impl Controller for Logger {
@@ -184,7 +184,7 @@ fn pso(s: &Scenario, id: u32, model: RobotModel, seed: u64) -> PsoDmpc {
     PsoDmpc::new(id, model, &s.dmpc, &s.pso, seed).expect("valid settings")
 }
 
-fn print_summary(label: &str, rec: &dmpc::RunRecord) {
+fn print_summary(label: &str, rec: &mwmr_dmpc::RunRecord) {
     let r = rec.summary.rms;
     let max_w = rec
         .states
@@ -213,23 +213,23 @@ fn wobble_perfect_information() {
     let rec = run(&s, ControllerKind::Pso, 1, &mut |_, _| true).unwrap();
     print_summary("example1 paper d_i = 1", &rec);
     let reference = s.reference.clone().expect("has a reference");
-    let make = |_: usize, spec: &dmpc::RobotSpec, model: RobotModel| {
+    let make = |_: usize, spec: &mwmr_dmpc::RobotSpec, model: RobotModel| {
         Ok(Box::new(Oracle {
             inner: pso(&s, spec.id, model, 1),
             reference: reference.clone(),
         }) as Box<dyn Controller>)
     };
-    let rec = dmpc::run_with(&s, "oracle", 1, &make, &mut |_, _| true).unwrap();
+    let rec = mwmr_dmpc::run_with(&s, "oracle", 1, &make, &mut |_, _| true).unwrap();
     print_summary("example1 every robot sees x_r + h_i", &rec);
     let mut open = s.clone();
     open.obstacles.clear();
-    let make = |_: usize, spec: &dmpc::RobotSpec, model: RobotModel| {
+    let make = |_: usize, spec: &mwmr_dmpc::RobotSpec, model: RobotModel| {
         Ok(Box::new(Oracle {
             inner: pso(&open, spec.id, model, 1),
             reference: reference.clone(),
         }) as Box<dyn Controller>)
     };
-    let rec = dmpc::run_with(&open, "oracle", 1, &make, &mut |_, _| true).unwrap();
+    let rec = mwmr_dmpc::run_with(&open, "oracle", 1, &make, &mut |_, _| true).unwrap();
     print_summary("  same, no obstacles", &rec);
     let mut alone = s.clone();
     alone.robots.truncate(1);
@@ -244,13 +244,13 @@ fn wobble_message_accuracy() {
     let mut s = example("example1");
     s.dmpc.leader_gain = 1.0;
     let log = Arc::new(Mutex::new(Vec::new()));
-    let make = |_: usize, spec: &dmpc::RobotSpec, model: RobotModel| {
+    let make = |_: usize, spec: &mwmr_dmpc::RobotSpec, model: RobotModel| {
         Ok(Box::new(Logger {
             inner: pso(&s, spec.id, model, 1),
             log: log.clone(),
         }) as Box<dyn Controller>)
     };
-    let rec = dmpc::run_with(&s, "logger", 1, &make, &mut |_, _| true).unwrap();
+    let rec = mwmr_dmpc::run_with(&s, "logger", 1, &make, &mut |_, _| true).unwrap();
     print_summary("example1 d_i = 1 (logged)", &rec);
     let log = log.lock().unwrap();
     // RMS of x̂_j(k+s|k) − x_j(k+s) (true) by s, and the same against x_j(k+s±1) (misindexing).
@@ -268,7 +268,7 @@ fn wobble_message_accuracy() {
                 let t = rec.states[k as usize][j].pose;
                 sum[s_][0] += (x[0] - t.x).powi(2);
                 sum[s_][1] += (x[1] - t.y).powi(2);
-                sum[s_][2] += dmpc::cost::wrap_angle(x[2] - t.z).powi(2);
+                sum[s_][2] += mwmr_dmpc::cost::wrap_angle(x[2] - t.z).powi(2);
                 n[s_] += 1;
             }
         }
@@ -415,7 +415,7 @@ fn clean_start() -> Scenario {
 
 /// RMS of the heading error's common mode (mean over robots) and of its differential part, and
 /// the same for the position error (norm), over samples with t >= from.
-fn modes(rec: &dmpc::RunRecord, from: f64) -> [f64; 4] {
+fn modes(rec: &mwmr_dmpc::RunRecord, from: f64) -> [f64; 4] {
     let mut acc = [0.0; 4];
     let mut n = 0.0;
     for (k, t) in rec.time.iter().enumerate() {
@@ -430,7 +430,7 @@ fn modes(rec: &dmpc::RunRecord, from: f64) -> [f64; 4] {
                 [
                     x.pose.x - d.x,
                     x.pose.y - d.y,
-                    dmpc::cost::wrap_angle(x.pose.z - d.z),
+                    mwmr_dmpc::cost::wrap_angle(x.pose.z - d.z),
                 ]
             })
             .collect();
@@ -504,7 +504,7 @@ fn wobble_modes() {
             let c = rec.states[k]
                 .iter()
                 .zip(&rec.desired[k])
-                .map(|(x, d)| dmpc::cost::wrap_angle(x.pose.z - d.z))
+                .map(|(x, d)| mwmr_dmpc::cost::wrap_angle(x.pose.z - d.z))
                 .sum::<f64>()
                 / m;
             mx = mx.max(c.abs());

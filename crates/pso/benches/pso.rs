@@ -26,8 +26,8 @@ use std::hint::black_box;
 use std::time::{Duration, Instant};
 
 use criterion::{BenchmarkId, Criterion, Throughput};
-use pso::test_functions::{rastrigin, sphere};
-use pso::{GbestUpdate, Objective, Pso, PsoOptions, RandomCoefficients};
+use mwmr_pso::test_functions::{rastrigin, sphere};
+use mwmr_pso::{GbestUpdate, Objective, Pso, PsoOptions, RandomCoefficients};
 
 #[path = "support/overhead.rs"]
 mod overhead;

@@ -15,13 +15,13 @@
 
 use std::time::Instant;
 
-use pso::test_functions::{SuiteProblem, standard_suite};
-use pso::{Pso, PsoOptions, RandomCoefficients};
+use mwmr_pso::test_functions::{SuiteProblem, standard_suite};
+use mwmr_pso::{Pso, PsoOptions, RandomCoefficients};
 
 const D: usize = 28;
 
 /// The shift used by the tests and by `compare.py`: `a · sin(1.3 j + 0.7)`.
-fn main() -> Result<(), pso::PsoError> {
+fn main() -> Result<(), mwmr_pso::PsoError> {
     let args: Vec<String> = std::env::args().collect();
     let arg = |name: &str| {
         args.iter()

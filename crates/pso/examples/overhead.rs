@@ -18,13 +18,13 @@
 //! The figure moves by several ns with where the linker places the code;
 //! `scripts/overhead-layouts` measures it over several layouts of the same build.
 
-use pso::{Objective, Pso, PsoOptions};
+use mwmr_pso::{Objective, Pso, PsoOptions};
 
 #[path = "../benches/support/overhead.rs"]
 mod overhead;
 use overhead::{Chain, solve_and_replay};
 
-fn main() -> Result<(), pso::PsoError> {
+fn main() -> Result<(), mwmr_pso::PsoError> {
     let args: Vec<String> = std::env::args().collect();
     let arg = |i: usize, default: usize, name: &str| -> usize {
         args.get(i).map_or(default, |s| {

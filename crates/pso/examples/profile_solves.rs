@@ -13,9 +13,9 @@
 
 use std::time::Instant;
 
-use pso::{Pso, PsoOptions, RandomCoefficients};
+use mwmr_pso::{Pso, PsoOptions, RandomCoefficients};
 
-fn main() -> Result<(), pso::PsoError> {
+fn main() -> Result<(), mwmr_pso::PsoError> {
     let args: Vec<String> = std::env::args().collect();
     let solves: u64 = args
         .get(1)

@@ -4,12 +4,12 @@
 //! `cargo run --release -p mwmr-pso --example quality -- [--seeds 50] [--vmax 0.5]
 //! [--random per_dimension|per_particle]`
 
-use pso::test_functions::{SuiteProblem, standard_suite};
-use pso::{GbestUpdate, Pso, PsoOptions, RandomCoefficients};
+use mwmr_pso::test_functions::{SuiteProblem, standard_suite};
+use mwmr_pso::{GbestUpdate, Pso, PsoOptions, RandomCoefficients};
 
 const D: usize = 28;
 
-fn main() -> Result<(), pso::PsoError> {
+fn main() -> Result<(), mwmr_pso::PsoError> {
     let args: Vec<String> = std::env::args().collect();
     let arg = |name: &str| {
         args.iter()

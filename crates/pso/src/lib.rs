@@ -39,7 +39,7 @@
 //! The [`Pso`] workspace is allocated once and reused; a solve allocates nothing.
 //!
 //! ```
-//! use pso::{GbestUpdate, Pso, PsoOptions, test_functions::rastrigin};
+//! use mwmr_pso::{GbestUpdate, Pso, PsoOptions, test_functions::rastrigin};
 //! let options = PsoOptions {
 //!     gbest_update: GbestUpdate::Synchronous,
 //!     parallel: true,
@@ -49,7 +49,7 @@
 //! let first = pso.minimize(&rastrigin, &[], 7)?.best_cost;
 //! let again = pso.minimize(&rastrigin, &[], 7)?.best_cost;
 //! assert_eq!(first.to_bits(), again.to_bits());
-//! # Ok::<(), pso::PsoError>(())
+//! # Ok::<(), mwmr_pso::PsoError>(())
 //! ```
 //!
 //! References: J. Kennedy, R. Eberhart, "Particle swarm optimization", ICNN 1995;

@@ -932,14 +932,14 @@ impl Pso {
     /// thread count or the `parallel` switch.
     ///
     /// ```
-    /// use pso::{Pso, PsoOptions};
+    /// use mwmr_pso::{Pso, PsoOptions};
     /// let sphere = |x: &[f64]| x.iter().map(|v| (v - 1.0) * (v - 1.0)).sum::<f64>();
     /// let options = PsoOptions { iterations: 60, ..PsoOptions::default() };
     /// let mut pso = Pso::new(&[-5.0; 4], &[5.0; 4], options)?;
     /// let solution = pso.minimize(&sphere, &[], 42)?;
     /// assert!(solution.best_cost < 1e-3);
     /// assert_eq!(solution.evaluations, 50 * 60);
-    /// # Ok::<(), pso::PsoError>(())
+    /// # Ok::<(), mwmr_pso::PsoError>(())
     /// ```
     ///
     /// # Errors

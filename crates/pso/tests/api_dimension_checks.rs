@@ -1,8 +1,8 @@
 //! Constructors and solves reject wrong shapes and values, naming the field at fault; options
 //! read from text default to the paper's values; special objectives behave as documented.
 
-use pso::test_functions::sphere;
-use pso::{GbestUpdate, Pso, PsoError, PsoOptions, Status};
+use mwmr_pso::test_functions::sphere;
+use mwmr_pso::{GbestUpdate, Pso, PsoError, PsoOptions, Status};
 
 fn field_of(result: Result<(), PsoError>) -> &'static str {
     match result {

@@ -10,8 +10,8 @@
 //! Rastrigin's are loose: a 28-D Rastrigin has ~10^28 local minima and PSO with these
 //! parameters settles in one of them.
 
-use pso::test_functions::{Shifted, rastrigin, rosenbrock, sphere, standard_shift};
-use pso::{Objective, Pso, PsoOptions, RandomCoefficients};
+use mwmr_pso::test_functions::{Shifted, rastrigin, rosenbrock, sphere, standard_shift};
+use mwmr_pso::{Objective, Pso, PsoOptions, RandomCoefficients};
 
 const D: usize = 28;
 const SEEDS: u64 = 20;

@@ -4,8 +4,8 @@
 
 use std::sync::atomic::{AtomicUsize, Ordering};
 
+use mwmr_pso::{GbestUpdate, Pso, PsoOptions, RandomCoefficients, Status};
 use proptest::prelude::*;
-use pso::{GbestUpdate, Pso, PsoOptions, RandomCoefficients, Status};
 
 /// A box of `dim` dimensions (some degenerate, `lower == upper`) and a quadratic-plus-ripple
 /// objective whose optimum may lie outside it, so the clamp (38) is exercised.

@@ -5,8 +5,8 @@
 
 use std::alloc::System;
 
-use pso::test_functions::rastrigin;
-use pso::{GbestUpdate, Pso, PsoOptions, RandomCoefficients};
+use mwmr_pso::test_functions::rastrigin;
+use mwmr_pso::{GbestUpdate, Pso, PsoOptions, RandomCoefficients};
 use stats_alloc::{INSTRUMENTED_SYSTEM, Region, StatsAlloc};
 
 #[global_allocator]

@@ -7,7 +7,7 @@
 
 use std::sync::Mutex;
 
-use pso::{GbestUpdate, Pso, PsoOptions, RandomCoefficients};
+use mwmr_pso::{GbestUpdate, Pso, PsoOptions, RandomCoefficients};
 
 const D: usize = 6;
 

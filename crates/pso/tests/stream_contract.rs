@@ -7,7 +7,7 @@
 //! bounds in every dimension in registers. A change that moves any of these numbers changes
 //! every seeded result downstream (the DMPC runs in `docs/results.md`) and must say so.
 
-use pso::{GbestUpdate, Pso, PsoOptions, RandomCoefficients};
+use mwmr_pso::{GbestUpdate, Pso, PsoOptions, RandomCoefficients};
 
 /// FNV-1a over the bits of every solve's best position, best cost and history, for 20 seeds
 /// of six set-ups: both ways of drawing `r1`, `r2`, both `Gbest` updates, a box with the same

@@ -1,8 +1,8 @@
 //! Results must be bitwise identical for any rayon pool size, with or without the `parallel`
 //! switch, through either entry point, and across reuse of one workspace.
 
-use pso::test_functions::rastrigin;
-use pso::{GbestUpdate, Pso, PsoOptions};
+use mwmr_pso::test_functions::rastrigin;
+use mwmr_pso::{GbestUpdate, Pso, PsoOptions};
 
 const D: usize = 28;
 
@@ -114,7 +114,7 @@ fn different_seeds_give_different_solves() {
 #[test]
 fn per_particle_coefficients_are_bit_identical_on_1_and_4_threads() {
     let opts = |parallel| PsoOptions {
-        random_coefficients: pso::RandomCoefficients::PerParticle,
+        random_coefficients: mwmr_pso::RandomCoefficients::PerParticle,
         ..options(parallel, GbestUpdate::Synchronous)
     };
     let serial = in_pool(1, opts(false), 9);

@@ -1,8 +1,8 @@
-//! `mwmr.compare`: several controllers over several seeds, `dmpc::compare::compare_with_progress`.
+//! `mwmr.compare`: several controllers over several seeds, `mwmr_dmpc::compare::compare_with_progress`.
 
 use std::str::FromStr;
 
-use dmpc::ControllerKind;
+use mwmr_dmpc::ControllerKind;
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::types::PyString;
@@ -83,7 +83,13 @@ pub(crate) fn compare<'py>(
         _ => (0..5).map(|k| scenario.seed.wrapping_add(k)).collect(),
     };
     let comparison = detached(py, progress, |on_step| {
-        dmpc::compare::compare_with_progress(&scenario, &kinds, &seeds, &mut |_, _| true, on_step)
+        mwmr_dmpc::compare::compare_with_progress(
+            &scenario,
+            &kinds,
+            &seeds,
+            &mut |_, _| true,
+            on_step,
+        )
     })?;
     let json = serde_json::to_value(&comparison)
         .map_err(|e| Kind::Mwmr.err(format!("cannot write the comparison: {e}")))?;

@@ -13,9 +13,9 @@
 //! `type(name, bases, namespace)` once per interpreter and kept in a [`PyOnceLock`].
 //! Messages are the `Display` of the Rust errors, the same text the command line prints.
 
-use dmpc::{DmpcError, ScenarioError};
+use mwmr_dmpc::{DmpcError, ScenarioError};
 use mwmr_model::ModelError;
-use pso::PsoError;
+use mwmr_pso::PsoError;
 use pyo3::exceptions::{PyException, PyKeyboardInterrupt, PyValueError};
 use pyo3::prelude::*;
 use pyo3::sync::PyOnceLock;

@@ -7,8 +7,8 @@
 
 use std::sync::Mutex;
 
+use mwmr_pso::{Pso, PsoOptions, Solution};
 use numpy::{AllowTypeChange, PyArray1, PyArrayLike1, PyArrayLikeDyn, PyArrayMethods};
-use pso::{Pso, PsoOptions, Solution};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;

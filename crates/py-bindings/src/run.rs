@@ -1,12 +1,12 @@
-//! `mwmr.run`: the closed loop of `dmpc::run::run`, with the GIL released, Ctrl-C honoured, and
+//! `mwmr.run`: the closed loop of `mwmr_dmpc::run::run`, with the GIL released, Ctrl-C honoured, and
 //! the record returned as NumPy arrays.
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::PathBuf;
 use std::str::FromStr;
 
-use dmpc::run::RunRecord;
-use dmpc::{ControllerKind, DmpcError, Scenario};
+use mwmr_dmpc::run::RunRecord;
+use mwmr_dmpc::{ControllerKind, DmpcError, Scenario};
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 
@@ -232,7 +232,7 @@ pub(crate) fn run(
     let kind = controller_arg(controller, &scenario)?;
     let seed = seed.unwrap_or(scenario.seed);
     let record = detached(py, progress, |on_step| {
-        dmpc::run::run(&scenario, kind, seed, on_step)
+        mwmr_dmpc::run::run(&scenario, kind, seed, on_step)
     })?;
     record_to_run(py, record, scenario)
 }

@@ -1,15 +1,15 @@
-//! `mwmr.Scenario`: a scenario held as the Rust [`dmpc::Scenario`], read and changed through its
+//! `mwmr.Scenario`: a scenario held as the Rust [`mwmr_dmpc::Scenario`], read and changed through its
 //! TOML value tree.
 //!
 //! Every change goes through the same path as a scenario file: the tree with the new value is
-//! written as TOML and read back by [`dmpc::Scenario::from_toml_str`], which parses and validates
+//! written as TOML and read back by [`mwmr_dmpc::Scenario::from_toml_str`], which parses and validates
 //! it. So a change is accepted only if the file with that change would be, the error names the
 //! field as the command line does, and the held scenario is always valid. Several changes that
 //! are only consistent together (say, robots and formation offsets) go through `update`.
 
 use std::path::PathBuf;
 
-use dmpc::Scenario;
+use mwmr_dmpc::Scenario;
 use pyo3::exceptions::{PyAttributeError, PyKeyError, PyTypeError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
@@ -181,7 +181,7 @@ pub(crate) fn toml_to_py<'py>(py: Python<'py>, value: &Value) -> PyResult<Bound<
 /// A rejected change as an exception: `TypeError` for a value of the wrong type, else
 /// `ScenarioError`; the message names the field (without the line of the generated TOML text,
 /// which would mean nothing to the caller).
-fn change_error(e: &dmpc::ScenarioError) -> PyErr {
+fn change_error(e: &mwmr_dmpc::ScenarioError) -> PyErr {
     let d = &e.detail;
     let message = match &d.field {
         Some(field) => format!("field `{field}`: {}", d.reason),

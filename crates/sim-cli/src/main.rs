@@ -8,11 +8,11 @@ mod plots;
 
 use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
-use dmpc::compare::{Comparison, MeanStd, compare_with_progress};
-use dmpc::metrics::Summary;
-use dmpc::run::{RunRecord, run};
-use dmpc::{ControllerKind, DmpcError, Scenario};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use mwmr_dmpc::compare::{Comparison, MeanStd, compare_with_progress};
+use mwmr_dmpc::metrics::Summary;
+use mwmr_dmpc::run::{RunRecord, run};
+use mwmr_dmpc::{ControllerKind, DmpcError, Scenario};
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -335,7 +335,7 @@ fn print_comparison(c: &Comparison) {
         "fallb."
     );
     for s in &c.controllers {
-        let p = |f: fn(&dmpc::metrics::Rms) -> f64| {
+        let p = |f: fn(&mwmr_dmpc::metrics::Rms) -> f64| {
             s.paper
                 .as_ref()
                 .map_or_else(|| "—".to_owned(), |r| format!("{:.4}", f(r)))

@@ -5,9 +5,9 @@
 //! command never leaves a half-written file behind (a rename within one directory is atomic).
 
 use anyhow::{Context, Result};
-use dmpc::Scenario;
-use dmpc::compare::Comparison;
-use dmpc::run::RunRecord;
+use mwmr_dmpc::Scenario;
+use mwmr_dmpc::compare::Comparison;
+use mwmr_dmpc::run::RunRecord;
 use mwmr_model::RobotModel;
 use std::path::Path;
 

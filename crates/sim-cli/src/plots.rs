@@ -2,8 +2,8 @@
 //! formation snapshots, inter-robot distances, x/y/θ tracking errors, consensus error, speeds.
 
 use anyhow::{Result, anyhow};
-use dmpc::run::RunRecord;
-use dmpc::{Obstacle, Scenario};
+use mwmr_dmpc::run::RunRecord;
+use mwmr_dmpc::{Obstacle, Scenario};
 use plotters::prelude::*;
 
 const W: u32 = 900;

@@ -10,7 +10,7 @@
 
 #![allow(dead_code)]
 
-use dmpc::{AgentMessage, Obstacle, Reference};
+use mwmr_dmpc::{AgentMessage, Obstacle, Reference};
 use mwmr_model::{Pose, RobotModel, State};
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
@@ -44,8 +44,8 @@ pub struct Case {
 
 impl Case {
     /// The observation of this case.
-    pub fn observation(&self) -> dmpc::Observation<'_> {
-        dmpc::Observation {
+    pub fn observation(&self) -> mwmr_dmpc::Observation<'_> {
+        mwmr_dmpc::Observation {
             id: self.id,
             step: self.step,
             time: self.time,

@@ -1,8 +1,8 @@
 //! Scenario builders shared by the closed-loop tests.
 #![allow(dead_code)]
 
-use dmpc::reference::Reference;
-use dmpc::{Formation, RobotSpec, Scenario};
+use mwmr_dmpc::reference::Reference;
+use mwmr_dmpc::{Formation, RobotSpec, Scenario};
 use mwmr_model::{PlantSettings, UncertaintyMode, UncertaintySettings};
 
 /// A robot at `position` with `heading`, at rest.
@@ -46,7 +46,7 @@ pub fn lone_leader(reference: Reference, duration: f64) -> Scenario {
 }
 
 /// RMS position error (m) against `desired` over samples with `t >= from`.
-pub fn position_rms_after(record: &dmpc::RunRecord, from: f64) -> f64 {
+pub fn position_rms_after(record: &mwmr_dmpc::RunRecord, from: f64) -> f64 {
     let mut sum = 0.0;
     let mut n = 0usize;
     for (k, t) in record.time.iter().enumerate() {

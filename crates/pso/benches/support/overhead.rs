@@ -5,7 +5,7 @@ use std::hint::black_box;
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-use pso::{Objective, Pso};
+use mwmr_pso::{Objective, Pso};
 
 /// A dependent chain of `steps` add-multiply pairs over `x`: work the compiler cannot elide or
 /// vectorise away, a few ns per step (≈ 200 ns at ≈ 160 steps on the machine the docs were
