@@ -11,8 +11,8 @@
 mod gap_problems;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use mwmr_dmpc::sqp::{SqpController, SqpSettings};
 use mwmr_dmpc::{Controller, DmpcSettings, Plan, Problem};
+use mwmr_dmpc::{SqpController, SqpSettings};
 use mwmr_model::{RobotModel, RobotParams};
 use mwmr_pso::{Pso, PsoOptions};
 use std::hint::black_box;

@@ -19,8 +19,8 @@
 #[path = "../benches/support/gap_problems.rs"]
 mod gap_problems;
 
-use mwmr_dmpc::sqp::{SqpController, SqpSettings};
 use mwmr_dmpc::{Controller, DmpcSettings, Plan, Problem};
+use mwmr_dmpc::{SqpController, SqpSettings};
 use mwmr_model::{RobotModel, RobotParams};
 use mwmr_pso::{Pso, PsoOptions};
 use std::time::Instant;

@@ -17,7 +17,7 @@
 use crate::compensator::Compensator;
 use crate::controller::{Controller, Observation, Plan, SolveStats};
 use crate::messages::{AgentMessage, RobotId};
-use crate::pso_dmpc::first_control;
+
 use mwmr_model::{Integrator, RobotModel, State, Torque};
 use std::time::Instant;
 
@@ -113,7 +113,7 @@ impl Agent {
         let solve_time_us = start.elapsed().as_secs_f64() * 1e6;
         self.compensator.begin_step(obs.state, &self.plan);
         AgentOutput {
-            torque: self.model.saturate(&first_control(&self.plan)),
+            torque: self.model.saturate(&self.plan.first_control()),
             solve_time_us,
             stats,
         }
@@ -143,7 +143,7 @@ impl Agent {
             Some(x) => *x,
             None => self
                 .model
-                .predict(&self.last_state, &first_control(plan), self.integrator),
+                .predict(&self.last_state, &plan.first_control(), self.integrator),
         };
         msg.states.clear();
         msg.states.push(x.to_array());

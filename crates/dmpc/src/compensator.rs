@@ -27,9 +27,9 @@
 //!   `docs/paper-map.md`.
 
 use crate::controller::Plan;
-use crate::cost::wrap_angle;
 use crate::error::DmpcError;
 use crate::settings::{CompensatorRate, CompensatorSettings};
+use mwmr_model::wrap_angle;
 use mwmr_model::{RobotModel, State, Torque, WheelSpeeds, rotation};
 use nalgebra::{Vector3, Vector4};
 

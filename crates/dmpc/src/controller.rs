@@ -46,6 +46,24 @@ pub struct Plan {
     pub states: Vec<State>,
 }
 
+impl Plan {
+    /// The first control `u*(k|k)`, or zero torque for an empty plan.
+    pub fn first_control(&self) -> Torque {
+        self.controls.first().copied().unwrap_or_else(Torque::zeros)
+    }
+}
+
+/// The assumed control sequence (24) from a previous one, flat (`4·N_p` torques): `shifted[s] =
+/// previous[s + 1]`, the last input repeated. Slices shorter than one input are left unchanged.
+pub fn shift_controls(previous: &[f64], shifted: &mut [f64]) {
+    let n = previous.len();
+    if n < 4 {
+        return;
+    }
+    shifted[..n - 4].copy_from_slice(&previous[4..]);
+    shifted[n - 4..].copy_from_slice(&previous[n - 4..]);
+}
+
 /// How a solve ended. A solver that stopped at its budget is an outcome, not an error.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum SolveStatus {
@@ -76,4 +94,28 @@ pub trait Controller: Send + std::fmt::Debug {
 
     /// Computes this step's plan into `plan` (whose buffers are reused) from `obs`.
     fn solve(&mut self, obs: &Observation<'_>, plan: &mut Plan) -> SolveStats;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shift_repeats_the_last_input() {
+        let prev: Vec<f64> = (0..12).map(f64::from).collect();
+        let mut out = vec![0.0; 12];
+        shift_controls(&prev, &mut out);
+        let expect = [
+            4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0, 11.0, 8.0, 9.0, 10.0, 11.0,
+        ];
+        for (a, b) in out.iter().zip(expect) {
+            approx::assert_relative_eq!(*a, b);
+        }
+        let one = [1.0, 2.0, 3.0, 4.0];
+        let mut o = [0.0; 4];
+        shift_controls(&one, &mut o);
+        for (a, b) in o.iter().zip(one) {
+            approx::assert_relative_eq!(*a, b);
+        }
+    }
 }

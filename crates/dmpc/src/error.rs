@@ -1,4 +1,4 @@
-//! The crate's error type.
+//! The controller library's error type.
 
 use mwmr_model::ModelError;
 use mwmr_pso::PsoError;
@@ -16,16 +16,10 @@ pub enum DmpcError {
         /// What was expected.
         expected: &'static str,
     },
-    /// A scenario is malformed or inconsistent.
-    #[error("{0}")]
-    Scenario(#[from] crate::scenario::ScenarioError),
     /// The robot model rejected its parameters.
     #[error(transparent)]
     Model(#[from] ModelError),
     /// The optimizer rejected its options.
     #[error(transparent)]
     Pso(#[from] PsoError),
-    /// The run was stopped by its caller (e.g. Ctrl-C).
-    #[error("run interrupted")]
-    Interrupted,
 }

@@ -1,47 +1,50 @@
 //! Distributed model predictive control of mecanum-wheeled robot formations
 //! (Zhang & Zhang, §2.2–§4).
 //!
-//! Every robot is an agent: it knows its own measured state, its formation offset, the obstacles,
-//! the messages its neighbours within the detection range sent at the previous step and — the
-//! leader alone — the reference trajectory. From these it solves its own finite-horizon problem
-//! (26)–(33) ([`cost`]), with the PSO of Algorithm 2 or a baseline ([`controller`]), corrects the
-//! applied torque with the double closed-loop compensator (39)–(42), and broadcasts its assumed
-//! trajectory (24)–(25) ([`messages`]).
+//! Two layers, the arrows pointing one way (`sim` → controllers → `mwmr_model`, `mwmr_pso`):
+//!
+//! * **The controller library.** Every robot is an [`Agent`]: it knows its own measured state,
+//!   its formation offset, the obstacles, the messages its neighbours within the detection range
+//!   sent at the previous step and — the leader alone — the reference. From these it solves its
+//!   own finite-horizon problem (26)–(33) ([`problem`]) with the PSO of Algorithm 2 or a baseline
+//!   ([`controllers`]), corrects the applied torque with the double closed-loop compensator
+//!   (39)–(42) ([`compensator`]), and broadcasts its assumed trajectory (24)–(25) ([`messages`]).
+//!   Nothing here reads a scenario file or another robot's state.
+//! * **The simulation harness** ([`sim`]): scenario files, the closed-loop run of every agent
+//!   against its uncertain plant, the metrics (52)–(53), comparisons and the paper's tables.
 
 #![warn(missing_docs)]
 
 pub mod agent;
-pub mod compare;
 pub mod compensator;
 pub mod controller;
-pub mod cost;
+pub mod controllers;
 pub mod error;
 pub mod formation;
 pub mod messages;
-pub mod metrics;
 pub mod neighbours;
 pub mod obstacle;
-pub mod paper;
-pub mod pid;
-pub mod pso_dmpc;
+pub mod problem;
 pub mod reference;
-pub mod run;
-pub mod scenario;
+pub mod seed;
 pub mod settings;
-pub mod sqp;
+pub mod sim;
 
 pub use agent::{Agent, AgentOutput};
 pub use compensator::Compensator;
 pub use controller::{Controller, Observation, Plan, SolveStats, SolveStatus};
-pub use cost::Problem;
+pub use controllers::{PidController, PsoDmpc, SqpController};
 pub use error::DmpcError;
 pub use formation::{Formation, FormationChange};
 pub use messages::{AgentMessage, RobotId};
-pub use metrics::{ConsensusStats, Rms, Summary, TimingStats};
 pub use neighbours::NeighbourGrid;
 pub use obstacle::Obstacle;
-pub use pso_dmpc::PsoDmpc;
+pub use problem::Problem;
 pub use reference::{PathSegment, Reference};
-pub use run::{RunRecord, build_controller, run, run_with};
-pub use scenario::{RobotSpec, Scenario, ScenarioError};
-pub use settings::{CompensatorRate, CompensatorSettings, ControllerKind, DmpcSettings};
+pub use settings::{
+    CompensatorRate, CompensatorSettings, ControllerKind, DmpcSettings, PidSettings, SqpSettings,
+};
+pub use sim::{
+    ConsensusStats, Rms, RobotSpec, RunRecord, Scenario, ScenarioError, SimError, Summary,
+    TimingStats, build_controller, run, run_with,
+};

@@ -106,6 +106,34 @@ impl Obstacle {
             }
         }
     }
+
+    /// Signed clearance from `p` to the surface and its gradient (the outward unit normal).
+    pub fn clearance_and_normal(&self, p: &Vector2<f64>) -> (f64, Vector2<f64>) {
+        let c = self.clearance(p);
+        let d = p - self.closest_point(p);
+        let n = d.norm();
+        if n > 1e-9 {
+            // Outside the normal points away from the boundary point, inside towards it.
+            let unit = d / n;
+            return (c, if c >= 0.0 { unit } else { -unit });
+        }
+        // On the boundary: central differences of the clearance, then the direction from the centre.
+        let h = 1e-6;
+        let gx = self.clearance(&(p + Vector2::new(h, 0.0)))
+            - self.clearance(&(p - Vector2::new(h, 0.0)));
+        let gy = self.clearance(&(p + Vector2::new(0.0, h)))
+            - self.clearance(&(p - Vector2::new(0.0, h)));
+        let g = Vector2::new(gx, gy);
+        if g.norm() > 0.0 {
+            return (c, g.normalize());
+        }
+        let r = p - self.center();
+        if r.norm() > 0.0 {
+            (c, r.normalize())
+        } else {
+            (c, Vector2::new(1.0, 0.0))
+        }
+    }
 }
 
 fn to_local(p: &Vector2<f64>, center: [f64; 2], angle: f64) -> Vector2<f64> {

@@ -45,7 +45,7 @@ fn heading_rms_after(rec: &mwmr_dmpc::RunRecord, t0: f64) -> f64 {
     let (mut sum, mut n) = (0.0, 0.0);
     for (k, t) in rec.time.iter().enumerate() {
         if *t >= t0 {
-            let e = mwmr_dmpc::cost::wrap_angle(rec.states[k][0].pose.z - rec.desired[k][0].z);
+            let e = mwmr_model::wrap_angle(rec.states[k][0].pose.z - rec.desired[k][0].z);
             sum += e * e;
             n += 1.0;
         }

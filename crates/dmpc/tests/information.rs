@@ -5,7 +5,7 @@ mod common;
 
 use common::robot;
 use mwmr_dmpc::reference::Reference;
-use mwmr_dmpc::run::run_with;
+use mwmr_dmpc::sim::run::run_with;
 use mwmr_dmpc::{
     AgentMessage, Controller, DmpcError, Formation, Observation, Plan, PsoDmpc, Scenario,
     SolveStats,

@@ -3,8 +3,8 @@
 //! model's.
 #![deny(clippy::float_cmp)]
 
-use mwmr_dmpc::pid::{PidController, PidSettings};
 use mwmr_dmpc::{Controller, DmpcSettings, Observation, Plan, Reference};
+use mwmr_dmpc::{PidController, PidSettings};
 use mwmr_model::{Integrator, Pose, RobotModel, RobotParams, State};
 
 fn model() -> RobotModel {

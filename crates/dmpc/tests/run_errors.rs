@@ -4,7 +4,7 @@ mod common;
 
 use common::{lone_leader, robot};
 use mwmr_dmpc::reference::Reference;
-use mwmr_dmpc::{ControllerKind, DmpcError, run};
+use mwmr_dmpc::{ControllerKind, SimError, run};
 
 fn line() -> Reference {
     Reference::Line {
@@ -20,7 +20,7 @@ fn two_leaders_are_rejected() {
     s.robots.push(robot(2, [1.0, 0.0], 0.0, true));
     s.formation.offsets.push([1.0, 0.0]);
     let e = run(&s, ControllerKind::Pso, 0, &mut |_, _| true).unwrap_err();
-    assert!(matches!(e, DmpcError::Scenario(_)), "{e}");
+    assert!(matches!(e, SimError::Scenario(_)), "{e}");
     assert!(e.to_string().contains("leader"), "{e}");
 }
 
@@ -44,7 +44,7 @@ fn returning_false_interrupts() {
         done < 3
     })
     .unwrap_err();
-    assert!(matches!(e, DmpcError::Interrupted));
+    assert!(matches!(e, SimError::Interrupted));
     assert_eq!(calls, 3);
 }
 

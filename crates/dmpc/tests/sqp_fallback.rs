@@ -3,10 +3,10 @@
 //! zero torques at the first solve) with `SolveStatus::Fallback`.
 #![deny(clippy::float_cmp)]
 
-use mwmr_dmpc::sqp::{SqpController, SqpSettings};
 use mwmr_dmpc::{
     AgentMessage, Controller, DmpcSettings, Observation, Obstacle, Plan, Reference, SolveStatus,
 };
+use mwmr_dmpc::{SqpController, SqpSettings};
 use mwmr_model::{Pose, RobotModel, RobotParams, State, WheelSpeeds};
 
 fn model() -> RobotModel {

@@ -1,9 +1,9 @@
-//! The analytic Jacobians of the prediction step (`mwmr_dmpc::sqp::Linearization`) against central
+//! The analytic Jacobians of the prediction step (`mwmr_dmpc::controllers::sqp::Linearization`) against central
 //! finite differences of `RobotModel::predict`, for both integrators, with wheels turning and
 //! with a wheel held by stiction.
 #![deny(clippy::float_cmp)]
 
-use mwmr_dmpc::sqp::Linearization;
+use mwmr_dmpc::controllers::sqp::Linearization;
 use mwmr_model::{Integrator, Pose, RobotModel, RobotParams, State, Torque, WheelSpeeds};
 
 /// Central-difference step: large against round-off of the ~1e0 state, small against curvature.

@@ -5,8 +5,8 @@
 //! (26), is tiny against the gradient at the start.
 #![deny(clippy::float_cmp)]
 
-use mwmr_dmpc::sqp::{SqpController, SqpSettings};
 use mwmr_dmpc::{Controller, DmpcSettings, Observation, Plan, Problem, Reference, SolveStatus};
+use mwmr_dmpc::{SqpController, SqpSettings};
 use mwmr_model::nalgebra::Vector3;
 use mwmr_model::{Pose, RobotModel, RobotParams, State};
 use mwmr_pso::{Pso, PsoOptions};

@@ -9,8 +9,8 @@
 #[path = "../benches/support/gap_problems.rs"]
 mod gap_problems;
 
-use mwmr_dmpc::sqp::{SqpController, SqpSettings};
 use mwmr_dmpc::{DmpcSettings, Problem, SolveStatus};
+use mwmr_dmpc::{SqpController, SqpSettings};
 use mwmr_model::{RobotModel, RobotParams};
 
 #[test]

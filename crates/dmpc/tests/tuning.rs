@@ -268,7 +268,7 @@ fn wobble_message_accuracy() {
                 let t = rec.states[k as usize][j].pose;
                 sum[s_][0] += (x[0] - t.x).powi(2);
                 sum[s_][1] += (x[1] - t.y).powi(2);
-                sum[s_][2] += mwmr_dmpc::cost::wrap_angle(x[2] - t.z).powi(2);
+                sum[s_][2] += mwmr_model::wrap_angle(x[2] - t.z).powi(2);
                 n[s_] += 1;
             }
         }
@@ -430,7 +430,7 @@ fn modes(rec: &mwmr_dmpc::RunRecord, from: f64) -> [f64; 4] {
                 [
                     x.pose.x - d.x,
                     x.pose.y - d.y,
-                    mwmr_dmpc::cost::wrap_angle(x.pose.z - d.z),
+                    mwmr_model::wrap_angle(x.pose.z - d.z),
                 ]
             })
             .collect();
@@ -504,7 +504,7 @@ fn wobble_modes() {
             let c = rec.states[k]
                 .iter()
                 .zip(&rec.desired[k])
-                .map(|(x, d)| mwmr_dmpc::cost::wrap_angle(x.pose.z - d.z))
+                .map(|(x, d)| mwmr_model::wrap_angle(x.pose.z - d.z))
                 .sum::<f64>()
                 / m;
             mx = mx.max(c.abs());

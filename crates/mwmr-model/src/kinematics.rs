@@ -13,7 +13,9 @@
 //! `(1,1,1,1)` (forward, body x), `(−1,1,1,−1)` (sideways, body y), `(−1,1,−1,1)` (turn) and the
 //! null mode `(1,1,−1,−1)`, which spins the wheels against each other without moving the body.
 
+use crate::state::Pose;
 use nalgebra::{Matrix3, Matrix3x4, Matrix4x3, Vector3};
+use std::f64::consts::PI;
 
 use crate::params::RobotParams;
 
@@ -65,4 +67,53 @@ pub fn jacobian(params: &RobotParams) -> Matrix4x3<f64> {
 pub fn jacobian_pinv(j: &Matrix4x3<f64>) -> Option<Matrix3x4<f64>> {
     let jtj = j.transpose() * j;
     jtj.try_inverse().map(|inv| inv * j.transpose())
+}
+
+/// Wraps an angle to `(−π, π]`.
+#[inline]
+pub fn wrap_angle(a: f64) -> f64 {
+    // For |a| < 2π, `a % 2π` is `a` exactly (fmod is exact and the quotient truncates to 0), so
+    // the library call, most of this function's time, is skipped without changing any result.
+    let mut w = if a.abs() < 2.0 * PI {
+        a
+    } else {
+        a % (2.0 * PI)
+    };
+    if w > PI {
+        w -= 2.0 * PI;
+    } else if w <= -PI {
+        w += 2.0 * PI;
+    }
+    w
+}
+
+/// The tracking error `pose − desired`, the heading difference wrapped to `(−π, π]`: the one
+/// convention of every error the project reports (the metrics (52), the CSV files, the plots).
+#[inline]
+pub fn pose_error(pose: &Pose, desired: &Pose) -> Pose {
+    let e = pose - desired;
+    Pose::new(e.x, e.y, wrap_angle(e.z))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_relative_eq;
+
+    #[test]
+    fn wrap_angle_range() {
+        assert_relative_eq!(wrap_angle(3.0 * PI), PI, epsilon = 1e-12);
+        assert_relative_eq!(wrap_angle(-3.0 * PI), PI, epsilon = 1e-12);
+        assert_relative_eq!(wrap_angle(0.5), 0.5, epsilon = 1e-15);
+        assert_relative_eq!(wrap_angle(2.0 * PI + 0.1), 0.1, epsilon = 1e-12);
+        assert_relative_eq!(wrap_angle(-PI), PI, epsilon = 1e-15);
+    }
+
+    #[test]
+    fn pose_error_wraps_the_heading_only() {
+        let e = pose_error(&Pose::new(1.0, 2.0, 3.0), &Pose::new(0.5, 3.0, -3.0));
+        assert_relative_eq!(e.x, 0.5, epsilon = 1e-15);
+        assert_relative_eq!(e.y, -1.0, epsilon = 1e-15);
+        assert_relative_eq!(e.z, 6.0 - 2.0 * PI, epsilon = 1e-12);
+    }
 }

@@ -56,7 +56,7 @@ pub use disturbance::DisturbanceProfile;
 pub use dynamics::RobotModel;
 pub use error::ModelError;
 pub use integrator::Integrator;
-pub use kinematics::{rotation, rotation_derivative};
+pub use kinematics::{pose_error, rotation, rotation_derivative, wrap_angle};
 pub use params::RobotParams;
 pub use plant::{MAX_SUBSTEPS, Plant, PlantSettings};
 pub use state::{Pose, State, Torque, WheelSpeeds};

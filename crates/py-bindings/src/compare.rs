@@ -1,4 +1,4 @@
-//! `mwmr.compare`: several controllers over several seeds, `mwmr_dmpc::compare::compare_with_progress`.
+//! `mwmr.compare`: several controllers over several seeds, `mwmr_dmpc::sim::compare::compare_with_progress`.
 
 use std::str::FromStr;
 
@@ -83,7 +83,7 @@ pub(crate) fn compare<'py>(
         _ => (0..5).map(|k| scenario.seed.wrapping_add(k)).collect(),
     };
     let comparison = detached(py, progress, |on_step| {
-        mwmr_dmpc::compare::compare_with_progress(
+        mwmr_dmpc::sim::compare::compare_with_progress(
             &scenario,
             &kinds,
             &seeds,

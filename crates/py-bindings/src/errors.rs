@@ -13,7 +13,7 @@
 //! `type(name, bases, namespace)` once per interpreter and kept in a [`PyOnceLock`].
 //! Messages are the `Display` of the Rust errors, the same text the command line prints.
 
-use mwmr_dmpc::{DmpcError, ScenarioError};
+use mwmr_dmpc::{ScenarioError, SimError};
 use mwmr_model::ModelError;
 use mwmr_pso::PsoError;
 use pyo3::exceptions::{PyException, PyKeyboardInterrupt, PyValueError};
@@ -129,9 +129,9 @@ pub(crate) fn pso_err(e: &PsoError) -> PyErr {
 /// Errors of a run. Everything but an interruption comes from the scenario's content (a setting,
 /// the robot parameters or the PSO options it holds), so it is a `ScenarioError`; an interrupted
 /// run is the `KeyboardInterrupt` that stopped it.
-pub(crate) fn dmpc_err(e: &DmpcError) -> PyErr {
+pub(crate) fn sim_err(e: &SimError) -> PyErr {
     match e {
-        DmpcError::Interrupted => PyKeyboardInterrupt::new_err(e.to_string()),
+        SimError::Interrupted => PyKeyboardInterrupt::new_err(e.to_string()),
         _ => Kind::Scenario.err(e.to_string()),
     }
 }

@@ -1,17 +1,17 @@
-//! `mwmr.run`: the closed loop of `mwmr_dmpc::run::run`, with the GIL released, Ctrl-C honoured, and
+//! `mwmr.run`: the closed loop of `mwmr_dmpc::sim::run::run`, with the GIL released, Ctrl-C honoured, and
 //! the record returned as NumPy arrays.
 
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::PathBuf;
 use std::str::FromStr;
 
-use mwmr_dmpc::run::RunRecord;
-use mwmr_dmpc::{ControllerKind, DmpcError, Scenario};
+use mwmr_dmpc::sim::run::RunRecord;
+use mwmr_dmpc::{ControllerKind, Scenario, SimError};
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 
 use crate::convert::{array, json_to_py};
-use crate::errors::{Kind, dmpc_err, scenario_err};
+use crate::errors::{Kind, scenario_err, sim_err};
 use crate::scenario::{PyScenario, obstacles};
 
 /// How often (steps) a run re-attaches to the interpreter to check for Ctrl-C and report
@@ -47,7 +47,7 @@ pub(crate) fn controller_arg(name: Option<&str>, scenario: &Scenario) -> PyResul
 pub(crate) fn detached<T: Send>(
     py: Python<'_>,
     progress: Option<&Bound<'_, PyAny>>,
-    work: impl FnOnce(&mut dyn FnMut(usize, usize) -> bool) -> Result<T, DmpcError> + Send,
+    work: impl FnOnce(&mut dyn FnMut(usize, usize) -> bool) -> Result<T, SimError> + Send,
 ) -> PyResult<T> {
     let progress: Option<Py<PyAny>> = progress
         .filter(|p| !p.is_none())
@@ -81,10 +81,10 @@ pub(crate) fn detached<T: Send>(
             py.check_signals()?;
             Ok(value)
         }
-        Ok(Err(DmpcError::Interrupted)) if stopped.is_some() => {
-            Err(stopped.unwrap_or_else(|| dmpc_err(&DmpcError::Interrupted)))
+        Ok(Err(SimError::Interrupted)) if stopped.is_some() => {
+            Err(stopped.unwrap_or_else(|| sim_err(&SimError::Interrupted)))
         }
-        Ok(Err(e)) => Err(dmpc_err(&e)),
+        Ok(Err(e)) => Err(sim_err(&e)),
         Err(panic) => {
             let what = panic
                 .downcast_ref::<String>()
@@ -232,7 +232,7 @@ pub(crate) fn run(
     let kind = controller_arg(controller, &scenario)?;
     let seed = seed.unwrap_or(scenario.seed);
     let record = detached(py, progress, |on_step| {
-        mwmr_dmpc::run::run(&scenario, kind, seed, on_step)
+        mwmr_dmpc::sim::run::run(&scenario, kind, seed, on_step)
     })?;
     record_to_run(py, record, scenario)
 }

@@ -9,10 +9,10 @@ mod plots;
 use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use mwmr_dmpc::compare::{Comparison, MeanStd, compare_with_progress};
-use mwmr_dmpc::metrics::Summary;
-use mwmr_dmpc::run::{RunRecord, run};
-use mwmr_dmpc::{ControllerKind, DmpcError, Scenario};
+use mwmr_dmpc::sim::compare::{Comparison, MeanStd, compare_with_progress};
+use mwmr_dmpc::sim::metrics::Summary;
+use mwmr_dmpc::sim::run::{RunRecord, run};
+use mwmr_dmpc::{ControllerKind, Scenario, SimError};
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -98,10 +98,10 @@ enum Failure {
     Interrupted,
 }
 
-impl From<DmpcError> for Failure {
-    fn from(e: DmpcError) -> Self {
+impl From<SimError> for Failure {
+    fn from(e: SimError) -> Self {
         match e {
-            DmpcError::Interrupted => Failure::Interrupted,
+            SimError::Interrupted => Failure::Interrupted,
             // Everything else `run` reports comes from the scenario's content.
             other => Failure::Input(other.to_string()),
         }
@@ -140,11 +140,7 @@ fn main() -> ExitCode {
 }
 
 fn load(path: &std::path::Path) -> Result<(Scenario, Vec<String>), Failure> {
-    let scenario = Scenario::load(path).map_err(|e| Failure::Input(e.message))?;
-    let warnings = scenario
-        .validate()
-        .map_err(|e| Failure::Input(format!("{}: {}", path.display(), e.message)))?;
-    Ok((scenario, warnings))
+    Scenario::load_with_warnings(path).map_err(|e| Failure::Input(e.message))
 }
 
 fn print_warnings(path: &std::path::Path, warnings: &[String]) {
@@ -335,7 +331,7 @@ fn print_comparison(c: &Comparison) {
         "fallb."
     );
     for s in &c.controllers {
-        let p = |f: fn(&mwmr_dmpc::metrics::Rms) -> f64| {
+        let p = |f: fn(&mwmr_dmpc::sim::metrics::Rms) -> f64| {
             s.paper
                 .as_ref()
                 .map_or_else(|| "—".to_owned(), |r| format!("{:.4}", f(r)))

@@ -6,8 +6,8 @@
 
 use anyhow::{Context, Result};
 use mwmr_dmpc::Scenario;
-use mwmr_dmpc::compare::Comparison;
-use mwmr_dmpc::run::RunRecord;
+use mwmr_dmpc::sim::compare::Comparison;
+use mwmr_dmpc::sim::run::RunRecord;
 use mwmr_model::RobotModel;
 use std::path::Path;
 

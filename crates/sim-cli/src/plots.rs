@@ -2,7 +2,7 @@
 //! formation snapshots, inter-robot distances, x/y/θ tracking errors, consensus error, speeds.
 
 use anyhow::{Result, anyhow};
-use mwmr_dmpc::run::RunRecord;
+use mwmr_dmpc::sim::run::RunRecord;
 use mwmr_dmpc::{Obstacle, Scenario};
 use plotters::prelude::*;
 

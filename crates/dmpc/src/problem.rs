@@ -33,26 +33,27 @@ use crate::controller::Observation;
 use crate::error::DmpcError;
 use crate::obstacle::Obstacle;
 use crate::settings::DmpcSettings;
-use mwmr_model::{Integrator, Pose, RobotModel, State, Torque};
+use mwmr_model::{Integrator, Pose, RobotModel, State, Torque, pose_error, wrap_angle};
 use nalgebra::{Vector2, Vector3, Vector4};
-use std::f64::consts::PI;
 
-/// Wraps an angle to `(−π, π]`.
-#[inline]
-pub fn wrap_angle(a: f64) -> f64 {
-    // For |a| < 2π, `a % 2π` is `a` exactly (fmod is exact and the quotient truncates to 0), so
-    // the library call, most of this function's time, is skipped without changing any result.
-    let mut w = if a.abs() < 2.0 * PI {
-        a
-    } else {
-        a % (2.0 * PI)
-    };
-    if w > PI {
-        w -= 2.0 * PI;
-    } else if w <= -PI {
-        w += 2.0 * PI;
-    }
-    w
+/// The weights and radii of the cost (26), the radii being where the penalties act:
+/// [`DmpcSettings::r_coll`] and [`DmpcSettings::r_obs`] plus [`DmpcSettings::safety_margin`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Weights {
+    /// Diagonal of the state weight `Q` (x, y, θ).
+    pub q: Vector3<f64>,
+    /// Diagonal of the input weight `R` (four wheels).
+    pub r: Vector4<f64>,
+    /// Collision penalty gain `K_coll` (32).
+    pub k_coll: f64,
+    /// Radius below which the collision penalty acts (m).
+    pub r_coll: f64,
+    /// Obstacle penalty gain `K_obs` (33).
+    pub k_obs: f64,
+    /// Clearance below which the obstacle penalty acts (m).
+    pub r_obs: f64,
+    /// Weight `w_T` of the terminal penalty (29).
+    pub terminal: f64,
 }
 
 /// The terms of the cost (26), for diagnostics and tests.
@@ -305,19 +306,17 @@ impl Problem {
         &self.obstacles
     }
 
-    /// `(Q diagonal, R diagonal, K_coll, R_coll, K_obs, R_obs, terminal weight)`, the radii being
-    /// where the penalties act: [`DmpcSettings::r_coll`] and [`DmpcSettings::r_obs`] plus
-    /// [`DmpcSettings::safety_margin`].
-    pub fn weights(&self) -> (Vector3<f64>, Vector4<f64>, f64, f64, f64, f64, f64) {
-        (
-            self.q,
-            self.r,
-            self.k_coll,
-            self.r_coll,
-            self.k_obs,
-            self.r_obs,
-            self.terminal_weight,
-        )
+    /// The weights and radii of the cost (26).
+    pub fn weights(&self) -> Weights {
+        Weights {
+            q: self.q,
+            r: self.r,
+            k_coll: self.k_coll,
+            r_coll: self.r_coll,
+            k_obs: self.k_obs,
+            r_obs: self.r_obs,
+            terminal: self.terminal_weight,
+        }
     }
 
     /// Sets the problem for step `obs.step`: the initial state, the desired states (31) over the
@@ -464,8 +463,7 @@ impl Problem {
     /// `x − x^d(k+s+1)` with the heading wrapped.
     #[inline]
     pub fn pose_error(&self, pose: &Pose, s: usize) -> Vector3<f64> {
-        let d = &self.desired[s];
-        Vector3::new(pose.x - d.x, pose.y - d.y, wrap_angle(pose.z - d.z))
+        pose_error(pose, &self.desired[s])
     }
 
     /// `Σ_j J^c` (32) at predicted position `p = p(k+s+1|k)`.
@@ -522,14 +520,6 @@ mod tests {
     fn problem() -> Problem {
         let model = RobotModel::new(RobotParams::default()).expect("paper parameters are valid");
         Problem::new(model, &DmpcSettings::default()).expect("default settings are valid")
-    }
-
-    #[test]
-    fn wrap_angle_range() {
-        assert_relative_eq!(wrap_angle(3.0 * PI), PI, epsilon = 1e-12);
-        assert_relative_eq!(wrap_angle(-3.0 * PI), PI, epsilon = 1e-12);
-        assert_relative_eq!(wrap_angle(0.5), 0.5, epsilon = 1e-15);
-        assert_relative_eq!(wrap_angle(2.0 * PI + 0.1), 0.1, epsilon = 1e-12);
     }
 
     fn problem_with_leader_gain(d: f64) -> Problem {
@@ -710,7 +700,15 @@ mod tests {
         use rand::{RngExt, SeedableRng};
         let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(8);
         let mut p = problem();
-        let (q, r, k_coll, r_coll, k_obs, r_obs, w_t) = p.weights();
+        let Weights {
+            q,
+            r,
+            k_coll,
+            r_coll,
+            k_obs,
+            r_obs,
+            terminal: w_t,
+        } = p.weights();
         let state = State::new(Pose::new(0.0, 0.0, 0.3), Vector4::repeat(12.0));
         let obstacles = [
             Obstacle::Circle {

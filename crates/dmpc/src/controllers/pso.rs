@@ -19,26 +19,14 @@
 //!
 //! The swarm workspace and every buffer are allocated once in [`PsoDmpc::new`].
 
-use crate::controller::{Controller, Observation, Plan, SolveStats, SolveStatus};
-use crate::cost::Problem;
+use crate::controller::{Controller, Observation, Plan, SolveStats, SolveStatus, shift_controls};
 use crate::error::DmpcError;
 use crate::messages::RobotId;
+use crate::problem::Problem;
+use crate::seed::pso_solve_seed;
 use crate::settings::DmpcSettings;
-use mwmr_model::{RobotModel, State, Torque};
+use mwmr_model::{RobotModel, State};
 use mwmr_pso::{Pso, PsoOptions};
-
-/// SplitMix64's finaliser: a bijective 64-bit mix.
-pub fn splitmix64(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
-
-/// The seed of robot `id`'s solve at `step` in a run seeded with `seed`.
-pub fn solve_seed(seed: u64, id: RobotId, step: u64) -> u64 {
-    splitmix64(splitmix64(splitmix64(seed ^ 0x5053_4F5F_444D_5043) ^ u64::from(id)) ^ step)
-}
 
 /// One robot's PSO-DMPC controller.
 #[derive(Debug)]
@@ -119,16 +107,6 @@ impl PsoDmpc {
     }
 }
 
-/// `shifted[s] = previous[s + 1]`, the last input repeated: the assumed sequence (24).
-fn shift_into(previous: &[f64], shifted: &mut [f64]) {
-    let n = previous.len();
-    if n < 4 {
-        return;
-    }
-    shifted[..n - 4].copy_from_slice(&previous[4..]);
-    shifted[n - 4..].copy_from_slice(&previous[n - 4..]);
-}
-
 impl Controller for PsoDmpc {
     fn name(&self) -> &'static str {
         "pso"
@@ -136,10 +114,10 @@ impl Controller for PsoDmpc {
 
     fn solve(&mut self, obs: &Observation<'_>, plan: &mut Plan) -> SolveStats {
         self.problem.update(obs);
-        let seed = solve_seed(self.seed, self.id, obs.step);
+        let seed = pso_solve_seed(self.seed, self.id, obs.step);
         let use_warm = self.warm_start && self.has_previous;
         if self.has_previous {
-            shift_into(&self.previous, &mut self.shifted);
+            shift_controls(&self.previous, &mut self.shifted);
         }
         let warm = [self.shifted.as_slice()];
         let warm: &[&[f64]] = if use_warm { &warm } else { &[] };
@@ -176,43 +154,5 @@ impl Controller for PsoDmpc {
                 }
             }
         }
-    }
-}
-
-/// The first control of a plan, or zero torque for an empty plan.
-pub fn first_control(plan: &Plan) -> Torque {
-    plan.controls.first().copied().unwrap_or_else(Torque::zeros)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn shift_repeats_the_last_input() {
-        let prev: Vec<f64> = (0..12).map(f64::from).collect();
-        let mut out = vec![0.0; 12];
-        shift_into(&prev, &mut out);
-        let expect = [
-            4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0, 11.0, 8.0, 9.0, 10.0, 11.0,
-        ];
-        for (a, b) in out.iter().zip(expect) {
-            approx::assert_relative_eq!(*a, b);
-        }
-        let one = [1.0, 2.0, 3.0, 4.0];
-        let mut o = [0.0; 4];
-        shift_into(&one, &mut o);
-        for (a, b) in o.iter().zip(one) {
-            approx::assert_relative_eq!(*a, b);
-        }
-    }
-
-    #[test]
-    fn solve_seeds_differ_by_robot_and_step() {
-        let a = solve_seed(1, 1, 0);
-        assert_ne!(a, solve_seed(1, 2, 0));
-        assert_ne!(a, solve_seed(1, 1, 1));
-        assert_ne!(a, solve_seed(2, 1, 0));
-        assert_eq!(a, solve_seed(1, 1, 0));
     }
 }

@@ -4,6 +4,12 @@
 //! differs from the paper. Each field's doc states its unit and default, and every value the paper
 //! does not give is marked as our choice (see `docs/paper-map.md`).
 
+mod pid;
+mod sqp;
+
+pub use pid::PidSettings;
+pub use sqp::SqpSettings;
+
 use mwmr_model::Integrator;
 use serde::{Deserialize, Serialize};
 use std::fmt;

@@ -1,6 +1,6 @@
 //! Controller comparison over seeds: the paper's RMS tables (4, 7, 10) as mean ± std of our runs.
 //!
-//! [`compare`] runs [`crate::run::run`] for every (controller, seed), one after the other (each
+//! [`compare`] runs [`crate::sim::run::run`] for every (controller, seed), one after the other (each
 //! run already spreads its agents over the rayon pool, and running them in sequence keeps the
 //! order of `on_run` calls and of the records fixed). A run that fails — a controller not
 //! available in this build, an invalid setting, even a panic inside a controller — is recorded
@@ -10,12 +10,12 @@
 //! Statistics: mean and sample standard deviation (`n − 1` in the denominator; 0 for a single
 //! run) over the successful runs of each controller.
 
-use crate::error::DmpcError;
-use crate::metrics::{Rms, Summary};
-use crate::paper::{PaperTable, paper_table};
-use crate::run::run;
-use crate::scenario::Scenario;
 use crate::settings::ControllerKind;
+use crate::sim::error::SimError;
+use crate::sim::metrics::{Rms, Summary};
+use crate::sim::paper::{PaperTable, paper_table};
+use crate::sim::run::run;
+use crate::sim::scenario::Scenario;
 use serde::Serialize;
 
 /// Mean and sample standard deviation.
@@ -171,14 +171,14 @@ pub struct Comparison {
 /// is called before each run; returning false stops the comparison.
 ///
 /// ## Errors
-/// [`DmpcError::Interrupted`] when `on_run` returns false. Failing runs are not errors: they
+/// [`SimError::Interrupted`] when `on_run` returns false. Failing runs are not errors: they
 /// are reported in the [`Comparison`].
 pub fn compare(
     scenario: &Scenario,
     controllers: &[ControllerKind],
     seeds: &[u64],
     on_run: &mut dyn FnMut(ControllerKind, u64) -> bool,
-) -> Result<Comparison, DmpcError> {
+) -> Result<Comparison, SimError> {
     compare_with_progress(scenario, controllers, seeds, on_run, &mut |_, _| true)
 }
 
@@ -186,21 +186,21 @@ pub fn compare(
 /// bars and Ctrl-C); returning false stops the comparison.
 ///
 /// ## Errors
-/// [`DmpcError::Interrupted`] when a callback returns false.
+/// [`SimError::Interrupted`] when a callback returns false.
 pub fn compare_with_progress(
     scenario: &Scenario,
     controllers: &[ControllerKind],
     seeds: &[u64],
     on_run: &mut dyn FnMut(ControllerKind, u64) -> bool,
     on_step: &mut dyn FnMut(usize, usize) -> bool,
-) -> Result<Comparison, DmpcError> {
+) -> Result<Comparison, SimError> {
     compare_runs(scenario, controllers, seeds, on_run, &mut |c, seed| {
         run(scenario, c, seed, &mut *on_step).map(|r| r.summary)
     })
 }
 
 /// One run of the comparison: `(controller, seed) -> summary`.
-type Runner<'a> = dyn FnMut(ControllerKind, u64) -> Result<Summary, DmpcError> + 'a;
+type Runner<'a> = dyn FnMut(ControllerKind, u64) -> Result<Summary, SimError> + 'a;
 
 fn compare_runs(
     scenario: &Scenario,
@@ -208,7 +208,7 @@ fn compare_runs(
     seeds: &[u64],
     on_run: &mut dyn FnMut(ControllerKind, u64) -> bool,
     runner: &mut Runner<'_>,
-) -> Result<Comparison, DmpcError> {
+) -> Result<Comparison, SimError> {
     let paper = scenario.paper_table.and_then(paper_table);
     let mut runs = Vec::new();
     let mut stats = Vec::new();
@@ -218,7 +218,7 @@ fn compare_runs(
         let mut failed = 0;
         for &seed in seeds {
             if !on_run(controller, seed) {
-                return Err(DmpcError::Interrupted);
+                return Err(SimError::Interrupted);
             }
             // A baseline that panics is reported like one that errs: the comparison of the
             // others must not be lost with it.
@@ -226,7 +226,7 @@ fn compare_runs(
                 std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| runner(controller, seed)));
             let result = match outcome {
                 Ok(r) => r.map_err(|e| match e {
-                    DmpcError::Interrupted => None,
+                    SimError::Interrupted => None,
                     other => Some(other.to_string()),
                 }),
                 Err(payload) => Err(Some(panic_message(payload.as_ref()))),
@@ -236,7 +236,7 @@ fn compare_runs(
                     runs.push(RunRow::from_summary(&summary));
                     summaries.push(summary);
                 }
-                Err(None) => return Err(DmpcError::Interrupted),
+                Err(None) => return Err(SimError::Interrupted),
                 Err(Some(message)) => {
                     failed += 1;
                     if first_error.is_none() {
@@ -316,6 +316,7 @@ mod tests {
             min_obstacle_clearance: None,
             safety_violations: 0,
             solver_fallbacks: seed as usize,
+            warnings: Vec::new(),
             solve_time_us: Default::default(),
             wall_time_s: 0.0,
         }
@@ -330,10 +331,11 @@ mod tests {
         let mut calls = Vec::new();
         let mut runner = |c: ControllerKind, seed: u64| match c {
             ControllerKind::Pso => Ok(summary(c, seed, seed as f64)),
-            ControllerKind::Sqp => Err(DmpcError::InvalidSetting {
+            ControllerKind::Sqp => Err(crate::DmpcError::InvalidSetting {
                 field: "sqp.x",
                 expected: "something",
-            }),
+            }
+            .into()),
             ControllerKind::Pid => panic!("not implemented"),
         };
         let c = compare_runs(
@@ -376,7 +378,7 @@ mod tests {
         let scenario = Scenario::default();
         let mut runner = |c: ControllerKind, seed: u64| {
             if seed == 2 {
-                Err(DmpcError::Interrupted)
+                Err(SimError::Interrupted)
             } else {
                 Ok(summary(c, seed, 1.0))
             }
@@ -388,7 +390,7 @@ mod tests {
             &mut |_, _| true,
             &mut runner,
         );
-        assert!(matches!(r, Err(DmpcError::Interrupted)));
+        assert!(matches!(r, Err(SimError::Interrupted)));
         let r = compare_runs(
             &scenario,
             &[ControllerKind::Pso],
@@ -396,6 +398,6 @@ mod tests {
             &mut |_, _| false,
             &mut runner,
         );
-        assert!(matches!(r, Err(DmpcError::Interrupted)));
+        assert!(matches!(r, Err(SimError::Interrupted)));
     }
 }

@@ -5,10 +5,10 @@
 use crate::formation::Formation;
 use crate::messages::RobotId;
 use crate::obstacle::Obstacle;
-use crate::pid::PidSettings;
 use crate::reference::{PathSegment, Reference};
+use crate::settings::PidSettings;
+use crate::settings::SqpSettings;
 use crate::settings::{CompensatorSettings, ControllerKind, DmpcSettings};
-use crate::sqp::SqpSettings;
 use mwmr_model::{PlantSettings, RobotParams};
 use mwmr_pso::PsoOptions;
 use serde::{Deserialize, Serialize};
@@ -233,6 +233,17 @@ impl Scenario {
     /// was expected: malformed TOML, unknown keys, wrong types, and everything
     /// [`Scenario::validate`] rejects.
     pub fn from_toml_str(text: &str, origin: &str) -> Result<Scenario, ScenarioError> {
+        Self::from_toml_str_with_warnings(text, origin).map(|(scenario, _)| scenario)
+    }
+
+    /// As [`Scenario::from_toml_str`], also returning the warnings of [`Scenario::validate`].
+    ///
+    /// # Errors
+    /// As [`Scenario::from_toml_str`].
+    pub fn from_toml_str_with_warnings(
+        text: &str,
+        origin: &str,
+    ) -> Result<(Scenario, Vec<String>), ScenarioError> {
         let scenario: Scenario = match toml::from_str(text) {
             Ok(s) => s,
             Err(e) => {
@@ -249,7 +260,7 @@ impl Scenario {
             }
         };
         match scenario.validate() {
-            Ok(_) => Ok(scenario),
+            Ok(warnings) => Ok((scenario, warnings)),
             Err(e) => {
                 let pos = e
                     .detail
@@ -266,11 +277,21 @@ impl Scenario {
     /// # Errors
     /// The file cannot be read, or see [`Scenario::from_toml_str`].
     pub fn load(path: &std::path::Path) -> Result<Scenario, ScenarioError> {
+        Self::load_with_warnings(path).map(|(scenario, _)| scenario)
+    }
+
+    /// As [`Scenario::load`], also returning the warnings of [`Scenario::validate`].
+    ///
+    /// # Errors
+    /// As [`Scenario::load`].
+    pub fn load_with_warnings(
+        path: &std::path::Path,
+    ) -> Result<(Scenario, Vec<String>), ScenarioError> {
         let origin = path.display().to_string();
         let text = std::fs::read_to_string(path).map_err(|e| {
             ScenarioError::general(format!("cannot read the file: {e}")).located(&origin, None)
         })?;
-        Self::from_toml_str(&text, &origin)
+        Self::from_toml_str_with_warnings(&text, &origin)
     }
 
     /// The scenario as TOML, which [`Scenario::from_toml_str`] reads back to an equal scenario.

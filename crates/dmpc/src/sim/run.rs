@@ -19,16 +19,18 @@
 use crate::agent::Agent;
 use crate::compensator::Compensator;
 use crate::controller::{Controller, Observation, SolveStatus};
-use crate::cost::wrap_angle;
+use crate::controllers::pid::PidController;
+use crate::controllers::pso::PsoDmpc;
+use crate::controllers::sqp::SqpController;
 use crate::error::DmpcError;
 use crate::messages::{AgentMessage, RobotId};
-use crate::metrics::{RmsAccumulator, Summary, TimingStats, consensus_error, consensus_stats};
 use crate::neighbours::NeighbourGrid;
-use crate::pid::PidController;
-use crate::pso_dmpc::{PsoDmpc, splitmix64};
-use crate::scenario::{RobotSpec, Scenario, ScenarioError};
+use crate::seed::plant_seed;
 use crate::settings::ControllerKind;
-use crate::sqp::SqpController;
+use crate::sim::error::SimError;
+use crate::sim::metrics::{RmsAccumulator, Summary, TimingStats, consensus_error, consensus_stats};
+use crate::sim::scenario::{RobotSpec, Scenario, ScenarioError};
+use mwmr_model::wrap_angle;
 use mwmr_model::{Plant, Pose, RobotModel, State, Torque};
 use nalgebra::Vector3;
 use rayon::prelude::*;
@@ -106,7 +108,7 @@ pub fn build_controller(
 /// every step.
 ///
 /// ## Errors
-/// [`DmpcError::Interrupted`] when `on_step` returns false; [`DmpcError::Scenario`] /
+/// [`SimError::Interrupted`] when `on_step` returns false; [`DmpcError::Scenario`] /
 /// [`DmpcError::InvalidSetting`] / [`DmpcError::Model`] / [`DmpcError::Pso`] for an invalid
 /// scenario (never a panic).
 ///
@@ -131,75 +133,11 @@ pub fn run(
     controller: ControllerKind,
     seed: u64,
     on_step: &mut dyn FnMut(usize, usize) -> bool,
-) -> Result<RunRecord, DmpcError> {
+) -> Result<RunRecord, SimError> {
     let make = |_: usize, spec: &RobotSpec, model: RobotModel| {
         build_controller(controller, scenario, spec.id, model, seed)
     };
     run_with(scenario, controller.as_str(), seed, &make, on_step)
-}
-
-fn scenario_error(message: String) -> DmpcError {
-    DmpcError::Scenario(ScenarioError::general(message))
-}
-
-/// The checks the run itself relies on.
-fn check(scenario: &Scenario) -> Result<(), DmpcError> {
-    let m = scenario.robots.len();
-    if m == 0 {
-        return Err(scenario_error(
-            "`robots`: expected at least one robot".into(),
-        ));
-    }
-    let leaders = scenario.robots.iter().filter(|r| r.leader).count();
-    if leaders != 1 {
-        return Err(scenario_error(format!(
-            "`robots`: expected exactly one leader (`leader = true`), found {leaders}"
-        )));
-    }
-    let mut ids: Vec<RobotId> = scenario.robots.iter().map(|r| r.id).collect();
-    ids.sort_unstable();
-    if ids.windows(2).any(|w| w[0] == w[1]) {
-        return Err(scenario_error("`robots`: robot ids must be unique".into()));
-    }
-    if scenario.reference.is_none() {
-        return Err(scenario_error(
-            "`reference`: expected a reference trajectory for the leader".into(),
-        ));
-    }
-    if scenario.formation.offsets.len() != m {
-        return Err(scenario_error(format!(
-            "`formation.offsets`: expected {m} offsets (one per robot), found {}",
-            scenario.formation.offsets.len()
-        )));
-    }
-    for (c, change) in scenario.formation.changes.iter().enumerate() {
-        if change.offsets.len() != m {
-            return Err(scenario_error(format!(
-                "`formation.changes[{c}].offsets`: expected {m} offsets, found {}",
-                change.offsets.len()
-            )));
-        }
-    }
-    let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
-    for r in &scenario.robots {
-        if !finite(&r.position)
-            || !finite(&r.velocity)
-            || !r.heading.is_finite()
-            || !r.angular_velocity.is_finite()
-        {
-            return Err(scenario_error(format!(
-                "robot {}: initial position, heading and velocities must be finite",
-                r.id
-            )));
-        }
-    }
-    if !(scenario.duration.is_finite() && scenario.duration >= 0.0) {
-        return Err(DmpcError::InvalidSetting {
-            field: "duration",
-            expected: "a finite non-negative number of seconds",
-        });
-    }
-    Ok(())
 }
 
 struct Robot {
@@ -226,17 +164,16 @@ pub fn run_with(
     seed: u64,
     make: &ControllerFactory<'_>,
     on_step: &mut dyn FnMut(usize, usize) -> bool,
-) -> Result<RunRecord, DmpcError> {
+) -> Result<RunRecord, SimError> {
     let wall = Instant::now();
-    // Full validation (its warnings are the caller's business: `Scenario::validate`).
-    scenario.validate()?;
-    check(scenario)?;
+    // The one validation of the run; its warnings go into the summary.
+    let warnings = scenario.validate()?;
     let model = RobotModel::new(scenario.robot.clone())?;
     let mut grid = NeighbourGrid::new(scenario.dmpc.detection_range)?;
     let reference = scenario
         .reference
         .as_ref()
-        .ok_or_else(|| scenario_error("`reference`: missing".into()))?;
+        .ok_or_else(|| ScenarioError::at_field("reference", "a reference trajectory"))?;
     let t_s = model.params().sample_time;
     let steps = scenario.steps();
     let m = scenario.robots.len();
@@ -247,11 +184,7 @@ pub fn run_with(
     for (index, spec) in scenario.robots.iter().enumerate() {
         let controller = make(index, spec, model.clone())?;
         let compensator = Compensator::new(model.clone(), &scenario.compensator)?;
-        let plant = Plant::new(
-            model.clone(),
-            &scenario.plant,
-            splitmix64(seed ^ splitmix64(index as u64)),
-        )?;
+        let plant = Plant::new(model.clone(), &scenario.plant, plant_seed(seed, index))?;
         let world = Vector3::new(spec.velocity[0], spec.velocity[1], spec.angular_velocity);
         let state = State::new(
             Pose::new(spec.position[0], spec.position[1], spec.heading),
@@ -298,6 +231,7 @@ pub fn run_with(
             min_obstacle_clearance: None,
             safety_violations: 0,
             solver_fallbacks: 0,
+            warnings,
             solve_time_us: TimingStats::default(),
             wall_time_s: 0.0,
         },
@@ -392,7 +326,7 @@ pub fn run_with(
             r.state = r.next;
         }
         if !on_step(k + 1, steps) {
-            return Err(DmpcError::Interrupted);
+            return Err(SimError::Interrupted);
         }
     }
 

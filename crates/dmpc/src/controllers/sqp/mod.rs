@@ -137,12 +137,13 @@
 //! (Gauss–Newton), §18 (SQP); P. Goulart, Y. Chen, "Clarabel: an interior-point solver for conic
 //! programs with quadratic objectives", 2024.
 
-use crate::controller::{Controller, Observation, Plan, SolveStats, SolveStatus};
-use crate::cost::Problem;
+use crate::controller::{Controller, Observation, Plan, SolveStats, SolveStatus, shift_controls};
 use crate::error::DmpcError;
 use crate::messages::RobotId;
 use crate::obstacle::Obstacle;
-use crate::settings::DmpcSettings;
+use crate::problem::{Problem, Weights};
+use crate::seed::sqp_solve_seed;
+use crate::settings::{DmpcSettings, SqpSettings};
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettings, DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
@@ -153,119 +154,17 @@ use mwmr_model::nalgebra::{
 use mwmr_model::{Integrator, RobotModel, State, Torque, rotation, rotation_derivative};
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
-use serde::{Deserialize, Serialize};
 use std::panic::{AssertUnwindSafe, catch_unwind};
-
-/// Settings of the SQP optimizer (paper §4: random initial guess in the torque box,
-/// `I_max = 30`, termination `ε = 10⁻²⁰`, which is below double precision; see `tolerance`).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct SqpSettings {
-    /// Maximum SQP iterations `I_max`. Paper: 30.
-    pub max_iterations: usize,
-    /// Termination tolerance on the predicted and the accepted relative cost decrease and on the
-    /// relative step. The paper's 10⁻²⁰ is below double precision (a cost of 10³ cannot change by
-    /// less than about 10⁻¹³); our choice 10⁻⁸.
-    pub tolerance: f64,
-    /// Start from the shifted previous solution instead of a random guess in the torque box
-    /// (the paper's initial guess). Default false, as in the paper.
-    pub warm_start: bool,
-    /// Distance (m) beyond `R_coll`/`R_obs` within which a collision or obstacle term joins the
-    /// QP's working set (see the module docs). Default 0.25: more than a robot moves over the
-    /// horizon between two iterations in practice.
-    pub penalty_margin: f64,
-    /// Armijo constant `σ` of the line search. Default 10⁻⁴.
-    pub armijo: f64,
-    /// Maximum halvings of the step in the line search. Default 12.
-    pub max_backtracks: usize,
-    /// Iteration limit of each clarabel QP solve. Default 50 (clarabel's own default is 200;
-    /// these small QPs take 8–15).
-    pub qp_max_iterations: u32,
-    /// Besides the initial guess above, also run the SQP from the shifted previous solution and
-    /// from zero torques, and keep the result with the lowest true cost (26); the random guess is
-    /// skipped when the shifted run's plan is unwound. Default true: one local descent on the
-    /// wrapped heading error stays in the winding of its start (see the module docs, "Initial
-    /// guess and randomness").
-    pub multi_start: bool,
-}
-
-impl Default for SqpSettings {
-    fn default() -> Self {
-        Self {
-            max_iterations: 30,
-            tolerance: 1e-8,
-            warm_start: false,
-            penalty_margin: 0.25,
-            armijo: 1e-4,
-            max_backtracks: 12,
-            qp_max_iterations: 50,
-            multi_start: true,
-        }
-    }
-}
-
-impl SqpSettings {
-    /// Checks every field.
-    ///
-    /// ## Errors
-    /// [`DmpcError::InvalidSetting`] naming the first bad field.
-    pub fn validate(&self) -> Result<(), DmpcError> {
-        let bad = |field, expected| Err(DmpcError::InvalidSetting { field, expected });
-        if self.max_iterations == 0 {
-            return bad("sqp.max_iterations", "at least one iteration");
-        }
-        if !(self.tolerance.is_finite() && self.tolerance >= 0.0) {
-            return bad("sqp.tolerance", "a finite value ≥ 0");
-        }
-        if !(self.penalty_margin.is_finite() && self.penalty_margin >= 0.0) {
-            return bad("sqp.penalty_margin", "a finite distance ≥ 0 (m)");
-        }
-        if !(self.armijo > 0.0 && self.armijo < 1.0) {
-            return bad("sqp.armijo", "a value in (0, 1)");
-        }
-        if self.qp_max_iterations == 0 {
-            return bad("sqp.qp_max_iterations", "at least one iteration");
-        }
-
-        Ok(())
-    }
-}
 
 /// `∂x⁺/∂x` of one prediction step, state order `(x, y, θ, q̇₁..q̇₄)`.
 pub type StateJacobian = SMatrix<f64, 7, 7>;
 /// `∂x⁺/∂u` of one prediction step.
 pub type InputJacobian = SMatrix<f64, 7, 4>;
 
-/// Signed clearance from `p` to `o`'s surface and its gradient (the outward unit normal).
-pub(crate) fn clearance_and_normal(o: &Obstacle, p: &Vector2<f64>) -> (f64, Vector2<f64>) {
-    let c = o.clearance(p);
-    let d = p - o.closest_point(p);
-    let n = d.norm();
-    if n > 1e-9 {
-        // Outside the normal points away from the boundary point, inside towards it.
-        let unit = d / n;
-        return (c, if c >= 0.0 { unit } else { -unit });
-    }
-    // On the boundary: central differences of the clearance, then the direction from the centre.
-    let h = 1e-6;
-    let gx = o.clearance(&(p + Vector2::new(h, 0.0))) - o.clearance(&(p - Vector2::new(h, 0.0)));
-    let gy = o.clearance(&(p + Vector2::new(0.0, h))) - o.clearance(&(p - Vector2::new(0.0, h)));
-    let g = Vector2::new(gx, gy);
-    if g.norm() > 0.0 {
-        return (c, g.normalize());
-    }
-    let r = p - o.center();
-    if r.norm() > 0.0 {
-        (c, r.normalize())
-    } else {
-        (c, Vector2::new(1.0, 0.0))
-    }
-}
-
 /// The prediction model with its analytic Jacobians (see the module docs for the derivation).
 ///
 /// ```
-/// use mwmr_dmpc::sqp::Linearization;
+/// use mwmr_dmpc::controllers::sqp::Linearization;
 /// use mwmr_model::{Integrator, RobotModel, RobotParams, State, Torque};
 /// let model = RobotModel::new(RobotParams::default())?;
 /// let lin = Linearization::new(model.clone());
@@ -671,7 +570,7 @@ enum Outcome {
 ///
 /// ```
 /// use mwmr_dmpc::{Controller, Observation, Plan, Reference, DmpcSettings, SolveStatus};
-/// use mwmr_dmpc::sqp::{SqpController, SqpSettings};
+/// use mwmr_dmpc::{SqpController, SqpSettings};
 /// use mwmr_model::{RobotModel, RobotParams, State};
 /// let model = RobotModel::new(RobotParams::default())?;
 /// let mut sqp = SqpController::new(1, model, &DmpcSettings::default(), &SqpSettings::default(), 7)?;
@@ -886,12 +785,6 @@ impl SqpController {
         (self.u.clone(), status, iterations)
     }
 
-    /// The seed of the solve at `step`: a SplitMix64 mix of `(seed, id, step)`.
-    fn solve_seed(&self, step: u64) -> u64 {
-        let id = splitmix64(u64::from(self.id) ^ splitmix64(step));
-        splitmix64(self.seed ^ id)
-    }
-
     /// Whether the plan `self.u` follows the desired headings without winding: along the
     /// horizon, the raw heading difference `θ(k+s+1) − θ^d(k+s+1)` stays within `π/2` of one
     /// and the same multiple of `2π` (so the wrapped error (26) is the raw one shifted by a
@@ -922,7 +815,15 @@ impl SqpController {
         let n = self.problem.horizon();
         let nu = 4 * n;
         let integrator = self.problem.integrator();
-        let (q, r, k_coll, r_coll, k_obs, r_obs, w_t) = self.problem.weights();
+        let Weights {
+            q,
+            r,
+            k_coll,
+            r_coll,
+            k_obs,
+            r_obs,
+            terminal: w_t,
+        } = self.problem.weights();
         let margin = self.settings.penalty_margin;
         let mut x = *self.problem.initial_state();
         self.states[0] = x;
@@ -1009,7 +910,7 @@ impl SqpController {
                 }
             }
             for (index, o) in self.problem.obstacles().iter().enumerate() {
-                let (c, normal) = clearance_and_normal(o, &p);
+                let (c, normal) = o.clearance_and_normal(&p);
                 if c <= r_obs + margin {
                     let curvature = obstacle_curvature(o, &p, &normal);
                     add(
@@ -1139,7 +1040,9 @@ impl SqpController {
         if n > MAX_HORIZON {
             return false;
         }
-        let (q, _, _, _, _, _, w_t) = self.problem.weights();
+        let Weights {
+            q, terminal: w_t, ..
+        } = self.problem.weights();
         let h = self.problem.model().params().sample_time;
         let semi = self.problem.integrator() == Integrator::SemiImplicitEuler;
         let jp = *self.lin.model().jacobian_pinv();
@@ -1468,14 +1371,6 @@ impl SqpController {
     }
 }
 
-/// SplitMix64's output function (Steele, Lea & Flood 2014).
-fn splitmix64(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
-}
-
 impl Controller for SqpController {
     fn name(&self) -> &'static str {
         "sqp"
@@ -1483,11 +1378,9 @@ impl Controller for SqpController {
 
     fn solve(&mut self, obs: &Observation<'_>, plan: &mut Plan) -> SolveStats {
         self.problem.update(obs);
-        let nu = self.problem.dim();
         // The fallback: the previous solution shifted by one step, its last input repeated (24).
         if self.has_previous {
-            self.fallback[..nu - 4].copy_from_slice(&self.previous[4..]);
-            self.fallback[nu - 4..].copy_from_slice(&self.previous[nu - 4..]);
+            shift_controls(&self.previous, &mut self.fallback);
         } else {
             self.fallback.fill(0.0);
         }
@@ -1516,7 +1409,9 @@ impl Controller for SqpController {
                 Start::Shifted => self.u.copy_from_slice(&self.fallback),
                 Start::Zero => self.u.fill(0.0_f64.clamp(self.lower, self.upper)),
                 Start::Random => {
-                    let mut rng = Xoshiro256PlusPlus::seed_from_u64(self.solve_seed(obs.step));
+                    let mut rng = Xoshiro256PlusPlus::seed_from_u64(sqp_solve_seed(
+                        self.seed, self.id, obs.step,
+                    ));
                     let span = self.upper - self.lower;
                     for u in &mut self.u {
                         let unit = (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64);
@@ -1572,7 +1467,7 @@ impl Controller for SqpController {
 #[cfg(test)]
 mod tests {
     use super::positive_definite;
-    use super::{DMatrix, Obstacle, Vector2, clearance_and_normal, obstacle_curvature};
+    use super::{DMatrix, Obstacle, Vector2, obstacle_curvature};
 
     /// Robot 1 alone at step 0, knowing the reference (no neighbours, no obstacles).
     fn lone_leader<'a>(
@@ -1593,7 +1488,7 @@ mod tests {
 
     /// Second difference of the clearance along the tangent at `p`.
     fn fd_curvature(o: &Obstacle, p: Vector2<f64>) -> f64 {
-        let (_, n) = clearance_and_normal(o, &p);
+        let (_, n) = o.clearance_and_normal(&p);
         let t = Vector2::new(-n.y, n.x);
         let h = 1e-4;
         (o.clearance(&(p + t * h)) - 2.0 * o.clearance(&p) + o.clearance(&(p - t * h))) / (h * h)
@@ -1606,7 +1501,7 @@ mod tests {
             radius: 0.5,
         };
         let p = Vector2::new(1.9, 2.4);
-        let (d, n) = clearance_and_normal(&circle, &p);
+        let (d, n) = circle.clearance_and_normal(&p);
         let k = obstacle_curvature(&circle, &p, &n);
         // A circle of radius r: 1/(d + r).
         approx::assert_relative_eq!(k, 1.0 / (d + 0.5), max_relative = 1e-6);
@@ -1622,10 +1517,10 @@ mod tests {
         let (r, u) = (0.3_f64.cos(), 0.3_f64.sin());
         let local = |x: f64, y: f64| Vector2::new(r * x - u * y, u * x + r * y);
         let beside = local(0.2, 0.9);
-        let (_, n) = clearance_and_normal(&rect, &beside);
+        let (_, n) = rect.clearance_and_normal(&beside);
         assert!(obstacle_curvature(&rect, &beside, &n).abs() <= 1e-6);
         let corner = local(1.3, 0.8);
-        let (d, n) = clearance_and_normal(&rect, &corner);
+        let (d, n) = rect.clearance_and_normal(&corner);
         approx::assert_relative_eq!(
             obstacle_curvature(&rect, &corner, &n),
             1.0 / d,
@@ -1638,7 +1533,7 @@ mod tests {
         );
         // Inside: no curvature (the penalty is not smooth there).
         let inside = Vector2::new(1.1, 2.0);
-        let (_, n) = clearance_and_normal(&circle, &inside);
+        let (_, n) = circle.clearance_and_normal(&inside);
         assert!(obstacle_curvature(&circle, &inside, &n).abs() <= 0.0);
     }
 

@@ -98,6 +98,9 @@ pub struct Summary {
     pub safety_violations: usize,
     /// Solves that fell back to the shifted previous plan.
     pub solver_fallbacks: usize,
+    /// The scenario's warnings from its validation: usable but questionable choices.
+    #[serde(default)]
+    pub warnings: Vec<String>,
     /// Solve time per agent-step (µs). Not deterministic.
     pub solve_time_us: TimingStats,
     /// Wall time of the whole run (s). Not deterministic.

@@ -2,8 +2,8 @@
 //!
 //! The tables print the unit "m" for all three rows; the heading row `‖e_θ‖_RMS` is in rad.
 
-use crate::metrics::Rms;
 use crate::settings::ControllerKind;
+use crate::sim::metrics::Rms;
 use serde::Serialize;
 
 /// One of the paper's RMS tables.

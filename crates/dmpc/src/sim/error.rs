@@ -1,0 +1,34 @@
+//! The harness's error type.
+
+use crate::error::DmpcError;
+use crate::sim::scenario::ScenarioError;
+use mwmr_model::ModelError;
+use mwmr_pso::PsoError;
+
+/// Errors of a run, a comparison or a scenario. Bad input is an error; a solver that stops early
+/// is a [`crate::SolveStatus`], and a run that fails inside a comparison is a row of its table.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SimError {
+    /// A scenario is malformed or inconsistent.
+    #[error("{0}")]
+    Scenario(#[from] ScenarioError),
+    /// A controller, the model or the optimizer rejected its settings.
+    #[error(transparent)]
+    Dmpc(#[from] DmpcError),
+    /// The run was stopped by its caller (e.g. Ctrl-C).
+    #[error("run interrupted")]
+    Interrupted,
+}
+
+impl From<ModelError> for SimError {
+    fn from(e: ModelError) -> Self {
+        SimError::Dmpc(DmpcError::Model(e))
+    }
+}
+
+impl From<PsoError> for SimError {
+    fn from(e: PsoError) -> Self {
+        SimError::Dmpc(DmpcError::Pso(e))
+    }
+}

@@ -1,0 +1,17 @@
+//! The simulation harness: scenario files, the closed-loop run, its metrics (52)–(53),
+//! comparisons over controllers and seeds, and the paper's tables.
+//!
+//! It depends on the controller library and never the reverse: a controller knows nothing of
+//! scenario files or of the run loop.
+
+pub mod compare;
+pub mod error;
+pub mod metrics;
+pub mod paper;
+pub mod run;
+pub mod scenario;
+
+pub use error::SimError;
+pub use metrics::{ConsensusStats, Rms, Summary, TimingStats};
+pub use run::{RunRecord, build_controller, run, run_with};
+pub use scenario::{RobotSpec, Scenario, ScenarioError};
