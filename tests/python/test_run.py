@@ -72,6 +72,8 @@ def test_arrays_have_the_documented_shapes(path: Path) -> None:
         "wheel_speeds": (n + 1, m, 4),
         "torques": (n, m, 4),
         "desired_poses": (n + 1, m, 3),
+        "errors": (n + 1, m, 3),
+        "velocities": (n + 1, m, 3),
         "distances": (n + 1, p),
         "clearances": (n + 1, m),
         "consensus_error": (n + 1,),
@@ -99,6 +101,41 @@ def test_arrays_have_the_documented_shapes(path: Path) -> None:
     assert r.summary["min_robot_distance"] == pytest.approx(r.distances.min())
     limit = s.robot.torque_max
     assert np.all(np.abs(r.torques) <= limit + 1e-12)
+
+
+def test_errors_and_velocities_are_derived_from_the_poses_and_wheels() -> None:
+    s = short(EXAMPLES[0])
+    r = mwmr.run(s)
+    # The error is pose − desired with the heading difference wrapped to (−π, π].
+    diff = r.poses - r.desired_poses
+    np.testing.assert_allclose(r.errors[:, :, :2], diff[:, :, :2], rtol=0, atol=1e-12)
+    theta = r.errors[:, :, 2]
+    assert np.all((theta > -np.pi) & (theta <= np.pi))
+    np.testing.assert_allclose(np.cos(theta), np.cos(diff[:, :, 2]), atol=1e-12)
+    np.testing.assert_allclose(np.sin(theta), np.sin(diff[:, :, 2]), atol=1e-12)
+    # (52): the summary's RMS is that of the recorded errors over robots and samples.
+    rms = np.sqrt(np.mean(r.errors**2, axis=(0, 1)))
+    assert r.summary["rms"]["x"] == pytest.approx(rms[0], rel=1e-9)
+    assert r.summary["rms"]["theta"] == pytest.approx(rms[2], rel=1e-9)
+    # (1): world velocities from the wheel speeds through the nominal model.
+    model = mwmr.RobotModel(s.robot.to_dict())
+    for k in (0, r.steps // 2, r.steps):
+        for i in range(len(r.robot_ids)):
+            v = model.world_velocity(r.poses[k, i, 2], r.wheel_speeds[k, i])
+            np.testing.assert_allclose(r.velocities[k, i], v, rtol=1e-12, atol=1e-12)
+
+
+def test_the_summary_carries_the_scenarios_warnings() -> None:
+    s = short(EXAMPLES[0])
+    assert r_warnings(s) == s.validate()
+    s.dmpc.detection_range = 0.8  # the robots then cannot all hear the leader: a warning
+    warnings = s.validate()
+    assert any("Assumption 2" in w for w in warnings), warnings
+    assert r_warnings(s) == warnings
+
+
+def r_warnings(s: mwmr.Scenario) -> list[str]:
+    return list(mwmr.run(s).summary["warnings"])
 
 
 def test_progress_is_reported() -> None:

@@ -62,6 +62,9 @@ fn record_shapes_follow_the_api() {
     assert_eq!(rec.states.len(), n + 1);
     assert_eq!(rec.torques.len(), n);
     assert_eq!(rec.desired.len(), n + 1);
+    assert_eq!(rec.errors.len(), n + 1);
+    assert_eq!(rec.velocities.len(), n + 1);
+    assert_eq!(rec.errors[n].len(), 3);
     assert_eq!(rec.distances.len(), n + 1);
     assert_eq!(rec.distances[0].len(), 3);
     assert_eq!(rec.clearances[0], vec![f64::INFINITY; 3]);
@@ -83,6 +86,7 @@ fn record_shapes_follow_the_api() {
         "min_obstacle_clearance",
         "safety_violations",
         "solver_fallbacks",
+        "warnings",
         "solve_time_us",
         "wall_time_s",
     ] {
@@ -105,6 +109,53 @@ fn initial_wheel_speeds_follow_the_spec_velocity() {
     approx::assert_relative_eq!(v.x, 1.0, epsilon = 1e-9);
     approx::assert_relative_eq!(v.y, 1.0, epsilon = 1e-9);
     approx::assert_relative_eq!(v.z, std::f64::consts::FRAC_PI_4, epsilon = 1e-9);
+    // The record carries the same world velocity.
+    approx::assert_relative_eq!(rec.velocities[0][0], v, epsilon = 1e-15);
+}
+
+#[test]
+fn recorded_errors_are_the_wrapped_differences_and_give_the_rms() {
+    // A heading error beyond π must come back wrapped: start at 3 rad, the reference at −3 rad.
+    let mut s = lone_leader(
+        Reference::Line {
+            start: [0.0, 0.0],
+            velocity: [0.3, 0.0],
+            heading: -3.0,
+        },
+        0.5,
+    );
+    s.robots[0].heading = 3.0;
+    let rec = run(&s, ControllerKind::Pid, 0, &mut |_, _| true).expect("valid");
+    let e0 = rec.errors[0][0];
+    approx::assert_relative_eq!(e0.z, 6.0 - 2.0 * std::f64::consts::PI, epsilon = 1e-12);
+    let (mut sx, mut st, mut n) = (0.0, 0.0, 0.0);
+    for (k, row) in rec.errors.iter().enumerate() {
+        for (i, e) in row.iter().enumerate() {
+            let raw = rec.states[k][i].pose - rec.desired[k][i];
+            approx::assert_relative_eq!(e.x, raw.x, epsilon = 1e-15);
+            assert!(e.z > -std::f64::consts::PI && e.z <= std::f64::consts::PI);
+            approx::assert_relative_eq!(e.z.sin(), raw.z.sin(), epsilon = 1e-12);
+            sx += e.x * e.x;
+            st += e.z * e.z;
+            n += 1.0;
+        }
+    }
+    approx::assert_relative_eq!(rec.summary.rms.x, (sx / n).sqrt(), max_relative = 1e-12);
+    approx::assert_relative_eq!(rec.summary.rms.theta, (st / n).sqrt(), max_relative = 1e-12);
+}
+
+#[test]
+fn the_summary_carries_the_validation_warnings() {
+    let mut s = lone_leader(line(), 0.1);
+    s.robots.push(robot(2, [5.0, 0.0], 0.0, false));
+    s.formation.offsets.push([5.0, 0.0]);
+    let warnings = s.validate().expect("valid");
+    assert!(
+        !warnings.is_empty(),
+        "a robot out of range of the leader is warned about"
+    );
+    let rec = run(&s, ControllerKind::Pid, 0, &mut |_, _| true).expect("valid");
+    assert_eq!(rec.summary.warnings, warnings);
 }
 
 #[test]

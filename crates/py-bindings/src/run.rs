@@ -128,6 +128,11 @@ pub(crate) struct PyRun {
     torques: Py<PyAny>,
     /// Tracking targets ``x_r(t) + h_i(t)``, shape ``(steps + 1, robots, 3)``.
     desired_poses: Py<PyAny>,
+    /// Tracking errors ``pose − desired``, heading wrapped to ``(−π, π]`` (what the RMS (52)
+    /// sums), shape ``(steps + 1, robots, 3)``.
+    errors: Py<PyAny>,
+    /// World-frame velocities ``(vx, vy, omega)`` (m/s, rad/s), shape ``(steps + 1, robots, 3)``.
+    velocities: Py<PyAny>,
     /// Distances of the robot pairs (m), shape ``(steps + 1, pairs)``.
     distances: Py<PyAny>,
     /// Smallest clearance of each robot to an obstacle surface (m; ``inf`` without obstacles),
@@ -183,6 +188,10 @@ pub(crate) fn record_to_run(
     });
     let torques = flat(&record.torques, 4, |u, o| o.extend_from_slice(u.as_slice()));
     let desired = flat(&record.desired, 3, |p, o| o.extend_from_slice(p.as_slice()));
+    let errors = flat(&record.errors, 3, |p, o| o.extend_from_slice(p.as_slice()));
+    let velocities = flat(&record.velocities, 3, |v, o| {
+        o.extend_from_slice(v.as_slice())
+    });
     let distances = flat(&record.distances, 1, |d, o| o.push(*d));
     let clearances = flat(&record.clearances, 1, |d, o| o.push(*d));
     let solve = flat(&record.solve_time_us, 1, |d, o| o.push(*d));
@@ -200,6 +209,8 @@ pub(crate) fn record_to_run(
         wheel_speeds: array(py, wheels, &[samples, robots, 4])?.unbind(),
         torques: array(py, torques, &[steps, robots, 4])?.unbind(),
         desired_poses: array(py, desired, &[samples, robots, 3])?.unbind(),
+        errors: array(py, errors, &[samples, robots, 3])?.unbind(),
+        velocities: array(py, velocities, &[samples, robots, 3])?.unbind(),
         distances: array(py, distances, &[samples, pairs])?.unbind(),
         clearances: array(py, clearances, &[samples, robots])?.unbind(),
         consensus_error: array(py, record.consensus_error, &[samples])?.unbind(),

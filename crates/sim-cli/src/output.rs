@@ -8,7 +8,6 @@ use anyhow::{Context, Result};
 use mwmr_dmpc::Scenario;
 use mwmr_dmpc::sim::compare::Comparison;
 use mwmr_dmpc::sim::run::RunRecord;
-use mwmr_model::RobotModel;
 use std::path::Path;
 
 /// Writes `bytes` to `dir/name` through a temporary file and a rename.
@@ -24,16 +23,6 @@ pub fn write_atomic(dir: &Path, name: &str, bytes: &[u8]) -> Result<()> {
     result
 }
 
-/// Wraps an angle to (−π, π].
-pub fn wrap(a: f64) -> f64 {
-    let w = a.rem_euclid(std::f64::consts::TAU);
-    if w > std::f64::consts::PI {
-        w - std::f64::consts::TAU
-    } else {
-        w
-    }
-}
-
 fn csv_bytes(header: &[String], rows: impl Iterator<Item = Vec<String>>) -> Result<Vec<u8>> {
     let mut w = csv::Writer::from_writer(Vec::new());
     w.write_record(header)?;
@@ -47,23 +36,6 @@ fn num(v: f64) -> String {
     format!("{v}")
 }
 
-/// World-frame velocities `(v_x, v_y, ω)` of every robot at every sample, `[N_t + 1][M]`.
-pub fn world_velocities(scenario: &Scenario, record: &RunRecord) -> Result<Vec<Vec<[f64; 3]>>> {
-    let model = RobotModel::new(scenario.robot.clone()).context("building the robot model")?;
-    Ok(record
-        .states
-        .iter()
-        .map(|row| {
-            row.iter()
-                .map(|s| {
-                    let v = model.world_velocity(s.pose.z, &s.wheel_speeds);
-                    [v.x, v.y, v.z]
-                })
-                .collect()
-        })
-        .collect())
-}
-
 /// All files of `run --out`: built in memory, then written.
 /// Returns the names of the files written, in order.
 pub fn write_run(dir: &Path, scenario: &Scenario, record: &RunRecord) -> Result<Vec<&'static str>> {
@@ -72,7 +44,6 @@ pub fn write_run(dir: &Path, scenario: &Scenario, record: &RunRecord) -> Result<
         "summary.json",
         serde_json::to_vec_pretty(&record.summary).context("serialising the summary")?,
     ));
-    let vel = world_velocities(scenario, record)?;
     let ids = &record.robot_ids;
 
     // Per step and robot.
@@ -86,24 +57,25 @@ pub fn write_run(dir: &Path, scenario: &Scenario, record: &RunRecord) -> Result<
     let mut rows = Vec::new();
     for (k, t) in record.time.iter().enumerate() {
         for (i, id) in ids.iter().enumerate() {
-            let (Some(s), Some(d), Some(v)) = (
+            let (Some(s), Some(d), Some(e), Some(v)) = (
                 record.states.get(k).and_then(|r| r.get(i)),
                 record.desired.get(k).and_then(|r| r.get(i)),
-                vel.get(k).and_then(|r| r.get(i)),
+                record.errors.get(k).and_then(|r| r.get(i)),
+                record.velocities.get(k).and_then(|r| r.get(i)),
             ) else {
                 continue;
             };
             let tau = record.torques.get(k).and_then(|r| r.get(i));
             let mut row = vec![k.to_string(), num(*t), id.to_string()];
             row.extend([s.pose.x, s.pose.y, s.pose.z].map(num));
-            row.extend(v.map(num));
+            row.extend([v.x, v.y, v.z].map(num));
             row.extend(s.wheel_speeds.iter().map(|q| num(*q)));
             match tau {
                 Some(tau) => row.extend(tau.iter().map(|q| num(*q))),
                 None => row.extend(std::iter::repeat_n(String::new(), 4)),
             }
             row.extend([d.x, d.y, d.z].map(num));
-            row.extend([s.pose.x - d.x, s.pose.y - d.y, wrap(s.pose.z - d.z)].map(num));
+            row.extend([e.x, e.y, e.z].map(num));
             rows.push(row);
         }
     }
@@ -158,7 +130,7 @@ pub fn write_run(dir: &Path, scenario: &Scenario, record: &RunRecord) -> Result<
     });
     files.push(("consensus.csv", csv_bytes(&header, rows)?));
 
-    for (name, svg) in crate::plots::all(scenario, record, &vel)? {
+    for (name, svg) in crate::plots::all(scenario, record)? {
         files.push((name, svg.into_bytes()));
     }
 

@@ -258,11 +258,7 @@ fn time_panels(
 }
 
 /// Every plot: `(file name, SVG text)`.
-pub fn all(
-    scenario: &Scenario,
-    r: &RunRecord,
-    vel: &[Vec<[f64; 3]>],
-) -> Result<Vec<(&'static str, String)>> {
+pub fn all(scenario: &Scenario, r: &RunRecord) -> Result<Vec<(&'static str, String)>> {
     let ids = &r.robot_ids;
     let head = format!("{} — {}", r.summary.scenario, r.summary.controller);
     let per_robot = |f: &dyn Fn(usize, usize) -> f64| -> Vec<Series> {
@@ -277,20 +273,16 @@ pub fn all(
             .collect()
     };
     let nan = f64::NAN;
-    let err_of = |c: usize| {
-        per_robot(&|k, i| match (
-            r.states.get(k).and_then(|x| x.get(i)),
-            r.desired.get(k).and_then(|x| x.get(i)),
-        ) {
-            (Some(s), Some(d)) => {
-                let e = s.pose[c] - d[c];
-                if c == 2 { crate::output::wrap(e) } else { e }
-            }
-            _ => nan,
+    let err_of =
+        |c: usize| per_robot(&|k, i| r.errors.get(k).and_then(|x| x.get(i)).map_or(nan, |e| e[c]));
+    let vel_of = |c: usize| {
+        per_robot(&|k, i| {
+            r.velocities
+                .get(k)
+                .and_then(|x| x.get(i))
+                .map_or(nan, |v| v[c])
         })
     };
-    let vel_of =
-        |c: usize| per_robot(&|k, i| vel.get(k).and_then(|x| x.get(i)).map_or(nan, |v| v[c]));
     let mut files = vec![("trajectories.svg", trajectories(scenario, r)?)];
     let pairs: Vec<Series> = r
         .pairs

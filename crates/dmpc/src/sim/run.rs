@@ -30,8 +30,7 @@ use crate::settings::ControllerKind;
 use crate::sim::error::SimError;
 use crate::sim::metrics::{RmsAccumulator, Summary, TimingStats, consensus_error, consensus_stats};
 use crate::sim::scenario::{RobotSpec, Scenario, ScenarioError};
-use mwmr_model::wrap_angle;
-use mwmr_model::{Plant, Pose, RobotModel, State, Torque};
+use mwmr_model::{Plant, Pose, RobotModel, State, Torque, pose_error};
 use nalgebra::Vector3;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -55,6 +54,12 @@ pub struct RunRecord {
     pub torques: Vec<Vec<Torque>>,
     /// The tracking target `x_r(t_k) + h_i(t_k)`, `[N_t + 1][M]`.
     pub desired: Vec<Vec<Pose>>,
+    /// The tracking error `x_i(t_k) − x^d_i(t_k)`, heading wrapped to `(−π, π]`
+    /// ([`mwmr_model::pose_error`]), `[N_t + 1][M]`: what the RMS (52) sums.
+    pub errors: Vec<Vec<Pose>>,
+    /// World-frame velocities `(v_x, v_y, ω)` (m/s, rad/s) from the wheel speeds (1),
+    /// `[N_t + 1][M]`.
+    pub velocities: Vec<Vec<Vector3<f64>>>,
     /// Pair distances (m), `[N_t + 1][pairs]`.
     pub distances: Vec<Vec<f64>>,
     /// Smallest clearance to an obstacle surface (m; `+∞` without obstacles), `[N_t + 1][M]`.
@@ -241,6 +246,8 @@ pub fn run_with(
         states: Vec::with_capacity(steps + 1),
         torques: Vec::with_capacity(steps),
         desired: Vec::with_capacity(steps + 1),
+        errors: Vec::with_capacity(steps + 1),
+        velocities: Vec::with_capacity(steps + 1),
         distances: Vec::with_capacity(steps + 1),
         clearances: Vec::with_capacity(steps + 1),
         consensus_error: Vec::with_capacity(steps + 1),
@@ -267,6 +274,7 @@ pub fn run_with(
             &mut record,
             &mut rms,
             scenario,
+            &model,
             reference,
             &robots,
             &positions,
@@ -353,6 +361,7 @@ fn record_sample(
     record: &mut RunRecord,
     rms: &mut RmsAccumulator,
     scenario: &Scenario,
+    model: &RobotModel,
     reference: &crate::reference::Reference,
     robots: &[Robot],
     positions: &[[f64; 2]],
@@ -364,12 +373,14 @@ fn record_sample(
 ) {
     let r = reference.pose(t);
     let mut desired = Vec::with_capacity(robots.len());
+    let mut errors = Vec::with_capacity(robots.len());
     let mut clearances = Vec::with_capacity(robots.len());
     for (i, robot) in robots.iter().enumerate() {
         let d = Pose::new(r.x + offsets[i][0], r.y + offsets[i][1], r.z);
-        let x = &robot.state.pose;
-        rms.add([x.x - d.x, x.y - d.y, wrap_angle(x.z - d.z)]);
+        let e = pose_error(&robot.state.pose, &d);
+        rms.add([e.x, e.y, e.z]);
         desired.push(d);
+        errors.push(e);
         let p = nalgebra::Vector2::new(positions[i][0], positions[i][1]);
         let mut min_c = f64::INFINITY;
         for o in &scenario.obstacles {
@@ -403,6 +414,13 @@ fn record_sample(
     record.time.push(t);
     record.states.push(robots.iter().map(|r| r.state).collect());
     record.desired.push(desired);
+    record.errors.push(errors);
+    record.velocities.push(
+        robots
+            .iter()
+            .map(|r| model.world_velocity(r.state.pose.z, &r.state.wheel_speeds))
+            .collect(),
+    );
     record.clearances.push(clearances);
     record.distances.push(distances);
     record

@@ -53,10 +53,6 @@ def _label(run: Run, i: int) -> str:
     return f"MWMR-{run.robot_ids[i]}"
 
 
-def _wrap(angle: np.ndarray) -> np.ndarray:
-    return (angle + np.pi) % (2.0 * np.pi) - np.pi
-
-
 def _setting(run: Run, path: str, default: float) -> float:
     try:
         return float(run.scenario.get(path))
@@ -149,8 +145,7 @@ def tracking_errors(run: Run, axes: Sequence[Axes] | None = None) -> Figure:
         axes = fig.subplots(3, 1, sharex=True)
     else:
         fig = axes[0].get_figure()  # type: ignore[assignment]
-    error = run.poses - run.desired_poses
-    error[:, :, 2] = _wrap(error[:, :, 2])
+    error = run.errors
     for c, (ax, name) in enumerate(zip(axes, ("$e_x$ (m)", "$e_y$ (m)", r"$e_\theta$ (rad)"))):
         for i in range(len(run.robot_ids)):
             ax.plot(run.time, error[:, i, c], label=_label(run, i))
