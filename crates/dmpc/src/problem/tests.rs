@@ -1,0 +1,323 @@
+//! Unit tests of the problem (26)–(33).
+
+use super::*;
+use crate::messages::AgentMessage;
+use crate::reference::Reference;
+use approx::assert_relative_eq;
+use mwmr_model::RobotParams;
+
+fn problem() -> Problem {
+    let model = RobotModel::new(RobotParams::default()).expect("paper parameters are valid");
+    Problem::new(model, &DmpcSettings::default()).expect("default settings are valid")
+}
+
+fn problem_with_leader_gain(d: f64) -> Problem {
+    let model = RobotModel::new(RobotParams::default()).expect("paper parameters are valid");
+    let settings = DmpcSettings {
+        leader_gain: d,
+        ..DmpcSettings::default()
+    };
+    Problem::new(model, &settings).expect("valid settings")
+}
+
+#[test]
+fn leader_gain_must_be_finite_and_positive() {
+    let model = RobotModel::new(RobotParams::default()).expect("paper parameters are valid");
+    for d in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        let settings = DmpcSettings {
+            leader_gain: d,
+            ..DmpcSettings::default()
+        };
+        assert!(Problem::new(model.clone(), &settings).is_err(), "d = {d}");
+    }
+}
+
+#[test]
+fn leader_gain_weights_the_reference_in_eq_31() {
+    // A leader at rest with one neighbour 1 m east of its slot and the reference at its slot:
+    // x^d = (x̂_j + h_i − h_j + d (x_r + h_i)) / (1 + d), i.e. 1/(1 + d) of the way east.
+    let msg = AgentMessage {
+        sender: 2,
+        step: 0,
+        offset: [0.0, 0.0],
+        controls: vec![[0.0; 4]; 7],
+        states: vec![[1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]; 8],
+    };
+    let reference = Reference::Line {
+        start: [0.0, 0.0],
+        velocity: [0.0, 0.0],
+        heading: 0.0,
+    };
+    let state = State::default();
+    let obs = Observation {
+        id: 1,
+        step: 0,
+        time: 0.0,
+        state: &state,
+        offset: [0.0, 0.0],
+        reference: Some(&reference),
+        inbox: std::slice::from_ref(&msg),
+        obstacles: &[],
+    };
+    for d in [1.0, 10.0] {
+        let mut p = problem_with_leader_gain(d);
+        p.update(&obs);
+        for s in 0..7 {
+            assert_relative_eq!(
+                p.desired()[s],
+                Pose::new(1.0 / (1.0 + d), 0.0, 0.0),
+                epsilon = 1e-12
+            );
+        }
+    }
+}
+
+#[test]
+fn desired_state_is_eq_31_average() {
+    // A leader with the paper's d_i = 1 and one neighbour: x^d = ½ (x̂_j + h_i − h_j + x_r + h_i).
+    let mut p = problem_with_leader_gain(1.0);
+    let state = State::default();
+    let msg = AgentMessage {
+        sender: 2,
+        step: 0,
+        offset: [1.0, 0.0],
+        controls: vec![[0.0; 4]; 7],
+        states: (0..8)
+            .map(|s| [s as f64, 2.0, 0.2, 0.0, 0.0, 0.0, 0.0])
+            .collect(),
+    };
+    let reference = Reference::Line {
+        start: [0.0, 0.0],
+        velocity: [0.0, 0.0],
+        heading: 0.0,
+    };
+    let obs = Observation {
+        id: 1,
+        step: 0,
+        time: 0.0,
+        state: &state,
+        offset: [0.0, 1.0],
+        reference: Some(&reference),
+        inbox: std::slice::from_ref(&msg),
+        obstacles: &[],
+    };
+    p.update(&obs);
+    for s in 0..7 {
+        let xj = (s + 1) as f64;
+        let expect = Pose::new(0.5 * (xj - 1.0), 0.5 * (2.0 + 1.0 + 1.0), 0.1);
+        assert_relative_eq!(p.desired()[s], expect, epsilon = 1e-12);
+    }
+}
+
+#[test]
+fn zero_controls_at_desired_cost_only_terminal_free() {
+    // A robot at rest exactly at its (held) desired pose with zero torque costs nothing.
+    let mut p = problem();
+    let state = State::default();
+    let obs = Observation {
+        id: 1,
+        step: 0,
+        time: 0.0,
+        state: &state,
+        offset: [0.0, 0.0],
+        reference: None,
+        inbox: &[],
+        obstacles: &[],
+    };
+    p.update(&obs);
+    let u = vec![0.0; p.dim()];
+    assert_relative_eq!(p.cost(&u), 0.0, epsilon = 1e-12);
+}
+
+/// Random torque sequences, box vertices among them, from fast and slow states: the
+/// robot never ends farther from its start than the reach bound of the solve.
+#[test]
+fn reach_bounds_every_rollout() {
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(3);
+    for integrator in [Integrator::SemiImplicitEuler, Integrator::ExplicitEuler] {
+        let model = RobotModel::new(RobotParams::default()).expect("valid");
+        let settings = DmpcSettings {
+            integrator,
+            ..DmpcSettings::default()
+        };
+        let mut p = Problem::new(model, &settings).expect("valid");
+        let mut states = vec![State::default(); p.horizon() + 1];
+        let mut tightest = f64::INFINITY;
+        for trial in 0..400 {
+            let scale = [0.0, 1.0, 30.0, 100.0][trial % 4];
+            let state = State::new(
+                Pose::new(1.0, -2.0, rng.random_range(-4.0..4.0)),
+                Vector4::from_fn(|_, _| scale * rng.random_range(-1.0..1.0)),
+            );
+            let obs = Observation {
+                id: 1,
+                step: 0,
+                time: 0.0,
+                state: &state,
+                offset: [0.0, 0.0],
+                reference: None,
+                inbox: &[],
+                obstacles: &[],
+            };
+            p.update(&obs);
+            let u: Vec<f64> = (0..p.dim())
+                .map(|_| match trial % 3 {
+                    0 => rng.random_range(-5.0..5.0),
+                    _ => [-5.0, 5.0][rng.random_range(0..2usize)],
+                })
+                .collect();
+            p.rollout(&u, &mut states);
+            for (s, x) in states.iter().enumerate() {
+                let moved = (x.pose.xy() - state.pose.xy()).norm();
+                let bound = p.reach.distance[s];
+                assert!(moved <= bound, "step {s}: moved {moved} > bound {bound}");
+                if s == p.horizon() {
+                    tightest = tightest.min(bound / moved.max(1e-12));
+                }
+            }
+        }
+        // and the bound is not vacuous: within a factor of a few of what full torque does
+        assert!(tightest < 3.0, "{tightest}");
+    }
+}
+
+/// The cost with out-of-reach obstacles and neighbours skipped equals (26) summed over all
+/// of them, recomputed here from the rollout and the clearance of every obstacle.
+#[test]
+fn skipped_penalties_match_the_full_sum() {
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(8);
+    let mut p = problem();
+    let Weights {
+        q,
+        r,
+        k_coll,
+        r_coll,
+        k_obs,
+        r_obs,
+        terminal: w_t,
+    } = p.weights();
+    let state = State::new(Pose::new(0.0, 0.0, 0.3), Vector4::repeat(12.0));
+    let obstacles = [
+        Obstacle::Circle {
+            center: [0.9, 0.2],
+            radius: 0.5,
+        },
+        Obstacle::Circle {
+            center: [6.0, 0.0],
+            radius: 1.0,
+        },
+        Obstacle::Rectangle {
+            center: [0.0, 1.0],
+            length: 2.0,
+            width: 0.6,
+            angle: 0.3,
+        },
+        Obstacle::Rectangle {
+            center: [-9.0, 4.0],
+            length: 1.0,
+            width: 1.0,
+            angle: 0.0,
+        },
+    ];
+    let message = |sender, x: f64, y: f64| AgentMessage {
+        sender,
+        step: 0,
+        offset: [0.0, 0.0],
+        controls: vec![[0.0; 4]; 7],
+        states: (0..8)
+            .map(|s| [x + 0.05 * s as f64, y, 0.0, 0.0, 0.0, 0.0, 0.0])
+            .collect(),
+    };
+    let inbox = [
+        message(2, 0.3, 0.1),
+        message(3, -0.6, 0.0),
+        message(4, 5.0, 5.0),
+    ];
+    let obs = Observation {
+        id: 1,
+        step: 0,
+        time: 0.0,
+        state: &state,
+        offset: [0.0, 0.0],
+        reference: None,
+        inbox: &inbox,
+        obstacles: &obstacles,
+    };
+    p.update(&obs);
+    assert!(
+        p.active_obstacles.len() < obstacles.len(),
+        "some are out of reach"
+    );
+    let mut states = vec![State::default(); p.horizon() + 1];
+    let mut penalised = 0;
+    for _ in 0..300 {
+        let u: Vec<f64> = (0..p.dim()).map(|_| rng.random_range(-5.0..5.0)).collect();
+        p.rollout(&u, &mut states);
+        let mut full = 0.0;
+        let mut penalties = 0.0;
+        for s in 0..p.horizon() {
+            let x = &states[s + 1];
+            let e = p.pose_error(&x.pose, s);
+            let tracking = e.dot(&q.component_mul(&e));
+            full += tracking * if s + 1 == p.horizon() { 1.0 + w_t } else { 1.0 };
+            let t = p.torque(&u, s);
+            full += t.dot(&r.component_mul(&t));
+            let pos = x.pose.xy();
+            for j in 0..p.neighbour_count() {
+                let d = (pos - p.neighbour_position(s, j)).norm();
+                if d <= r_coll {
+                    penalties += k_coll * (r_coll - d);
+                }
+            }
+            for o in &obstacles {
+                let c = o.clearance(&pos);
+                if c <= r_obs {
+                    penalties += k_obs * (r_obs - c);
+                }
+            }
+        }
+        penalised += usize::from(penalties > 0.0);
+        assert_relative_eq!(p.cost(&u), full + penalties, max_relative = 1e-12);
+    }
+    assert!(
+        penalised > 30,
+        "the near obstacles and neighbours are hit: {penalised}"
+    );
+}
+
+#[test]
+fn penalties_are_linear_inside_the_radius() {
+    let mut p = problem();
+    let state = State::default();
+    let obstacle = Obstacle::Circle {
+        center: [1.0, 0.0],
+        radius: 0.8,
+    };
+    let obs = Observation {
+        id: 1,
+        step: 0,
+        time: 0.0,
+        state: &state,
+        offset: [0.0, 0.0],
+        reference: None,
+        inbox: &[],
+        obstacles: std::slice::from_ref(&obstacle),
+    };
+    p.update(&obs);
+    // Clearance 0.2 < R_obs + margin = 0.3 + 0.05: K_obs · 0.15.
+    assert_relative_eq!(
+        p.obstacle_penalty(&Vector2::new(0.0, 0.0)),
+        1e7 * 0.15,
+        epsilon = 1e-6
+    );
+    // Clearance 0.4: outside.
+    assert_relative_eq!(p.obstacle_penalty(&Vector2::new(-0.2, 0.0)), 0.0);
+    // Clearance 0.33: inside the margin only.
+    assert_relative_eq!(
+        p.obstacle_penalty(&Vector2::new(-0.13, 0.0)),
+        1e7 * 0.02,
+        epsilon = 1e-3
+    );
+}
