@@ -27,14 +27,11 @@
 //! - **Non-finite costs** (NaN, ±∞) are read as `+∞` ([`objective::sanitize`]).
 //! - **Randomness**: one Xoshiro256++ stream per particle, seeded from `(seed, particle)`, so
 //!   results are bit-identical for any thread count (see `src/rng.rs`).
-//! - **Speed**: where the processor has AVX2 (chosen at run time), the serial paths seed and
-//!   draw the initial swarm four particles at a time in integer vectors, and the synchronous
-//!   and batch paths draw a round's `r1`, `r2` the same way and then run the round's moves
-//!   compiled for AVX2 (for rows of `4·n` dimensions, `n ≤ 12`, compiled for that length). Where there is AVX-512 as well, the generator steps use its rotate,
-//!   three-way xor and 64-bit multiply on the same 256-bit registers (never 512-bit ones: they
-//!   slowed the objective evaluated between the rounds). Every path gives the same bits (no
-//!   fused multiply-add is ever formed, and the vector uniforms are exact), so results do not
-//!   depend on the processor either.
+//! - **Speed**: where the processor has AVX2 (chosen at run time, in one file:
+//!   `src/swarm/kernel_simd.rs`), the generator steps four particles' streams side by side and
+//!   the moves are compiled for AVX2. Every path gives the same bits (no fused multiply-add is
+//!   ever formed, and the vector uniforms are exact), so results do not depend on the processor
+//!   either.
 //!
 //! The [`Pso`] workspace is allocated once and reused; a solve allocates nothing.
 //!
@@ -62,6 +59,8 @@ mod error;
 pub mod objective;
 mod options;
 mod rng;
+#[cfg(target_arch = "x86_64")]
+mod rng_simd;
 mod swarm;
 pub mod test_functions;
 

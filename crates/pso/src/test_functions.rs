@@ -3,7 +3,7 @@
 //! Each function's global minimum is 0; [`Shifted`] moves the optimum away from the origin
 //! (`f(x − shift)`), so an optimiser cannot profit from a bias towards the centre of the box.
 
-use crate::Objective;
+use crate::objective::Objective;
 
 /// Sphere `Σ x_j²`; minimum 0 at the origin. Usual box `[−5.12, 5.12]^D`.
 #[must_use]
