@@ -78,14 +78,13 @@ pub struct DmpcSettings {
     pub r: [f64; 4],
     /// Collision penalty gain `K_coll` (eq (32)). Paper: 10⁷.
     pub k_coll: f64,
-    /// Safe inter-robot distance `R_coll` (m, centre to centre). Not in the paper; our choice
-    /// 0.45 m: above 0.41 m, the distance at which two 0.29 m × 0.29 m bodies can touch in the worst
-    /// orientation, and below the 0.5 m initial spacing of Tables 2 and 5.
+    /// Safe inter-robot distance `R_coll` (m, centre to centre); not in the paper, default 0.45
+    /// (docs/paper-map.md).
     pub r_coll: f64,
     /// Obstacle penalty gain `K_obs` (eq (33)). Paper: 10⁷.
     pub k_obs: f64,
-    /// Safe clearance `R_obs` (m) from a robot's centre to an obstacle's surface. Not in the paper;
-    /// our choice 0.3 m: the body's circumscribed radius 0.205 m plus a 0.095 m margin.
+    /// Safe clearance `R_obs` (m) from a robot's centre to an obstacle's surface; not in the
+    /// paper, default 0.3 (docs/paper-map.md).
     pub r_obs: f64,
     /// Weight of the terminal condition (29) as a penalty: the terminal error
     /// `‖x(k+N_p|k) − x^d(k+N_p)‖²_Q` is added this many times more (a PSO cannot hold an equality).
@@ -101,24 +100,11 @@ pub struct DmpcSettings {
     /// (31). The paper prints `x_r(k)` for every `s`, which makes the leader aim at where the
     /// reference *was*; default true (the leader knows the whole reference, Assumption 1).
     pub reference_preview: bool,
-    /// The leader's gain `d_i` on the reference in the desired state (19)/(31):
-    /// `x^d = (Σ_j (x̂_j + h_i − h_j) + d_i (x_r + h_i)) / (N_i + d_i)` (followers have `d_i = 0`).
-    /// Paper: `d_i = 1`. With `d_i = 1` the leader gives the reference only `1/(N_i + 1)` of its
-    /// target while every follower aims at its neighbours' predictions, so the formation's
-    /// *common* motion is barely anchored: in Example 1 (`N_i = 3`) the four robots' headings swing
-    /// together by ±1.5 rad around `θ_r` (RMS θ 1.2 rad, position 0.5 m, 6 seeds) with any
-    /// optimizer. Our default 10 (the reference carries `10/(N_i + 10)` of the leader's target):
-    /// RMS θ 0.12 rad, position 0.14 m. Measurements in `docs/paper-map.md` (§3.1, "Leader gain").
-    /// Finite and positive.
+    /// The leader's gain `d_i` on the reference in (31) (followers have `d_i = 0`). Paper: 1;
+    /// default 10, finite and positive (docs/paper-map.md, "Leader gain").
     pub leader_gain: f64,
-    /// Planning margin (m) added to `R_coll` and `R_obs` where the penalties (32)–(33) start to
-    /// act; the safety conditions (22)–(23) and the violation count stay at `R_coll` and `R_obs`.
-    /// Not in the paper; our choice 0.05 m. A neighbour's assumed trajectory is one step old and
-    /// drifts from where it really goes (7 mm one step ahead, 9.5 cm seven steps ahead, measured
-    /// on Example 1), and a soft penalty trades a small intrusion against tracking, so with no
-    /// margin two robots crossing head-on came as close as 0.39 m (`R_coll` = 0.45 m, 20 seeds;
-    /// 9 of them below `R_coll`); with 0.05 m the closest was 0.457 m. `0` gives the paper's
-    /// penalties exactly. Finite and non-negative.
+    /// Margin (m) added to `R_coll` and `R_obs` where the penalties (32)–(33) start; not in the
+    /// paper, default 0.05, `0` is the paper's (docs/paper-map.md, "Safety margin").
     pub safety_margin: f64,
 }
 

@@ -28,11 +28,8 @@ pub struct SqpSettings {
     /// Iteration limit of each clarabel QP solve. Default 50 (clarabel's own default is 200;
     /// these small QPs take 8–15).
     pub qp_max_iterations: u32,
-    /// Besides the initial guess above, also run the SQP from the shifted previous solution and
-    /// from zero torques, and keep the result with the lowest true cost (26); the random guess is
-    /// skipped when the shifted run's plan is unwound. Default true: one local descent on the
-    /// wrapped heading error stays in the winding of its start (see the module docs, "Initial
-    /// guess and randomness").
+    /// Also run from the shifted previous solution and from zero torques, keeping the lowest true
+    /// cost (26). Default true (docs/paper-map.md, §4 "initial guess").
     pub multi_start: bool,
 }
 
