@@ -85,11 +85,8 @@ const PER_PARTICLE: RandomCoefficients = RandomCoefficients::PerParticle;
 const BATCHES: usize = 31;
 
 /// At most this many bytes of recorded points per batch (but at least one solve's): the replay
-/// must read its points from the same cache level as the solver reads its swarm. With 4.5 MB of
-/// points (the 80 solves per batch this bench first used; 11 MB in a scratch harness) the
-/// replay streamed them from the shared L3 cache: the synthetic overhead swung between −9 % and
-/// +15 % from run to run and often came out negative. With the points in L2 the same build
-/// gave 10.6–10.9 % in six runs on a quiet machine.
+/// must read its points from the same cache level as the solver reads its swarm (L2); read from
+/// L3, they made the difference swing from run to run by more than the overhead itself.
 const POINTS_BYTES: usize = 512 * 1024;
 
 fn overhead_report(objectives: &[(&str, &dyn Objective)]) {

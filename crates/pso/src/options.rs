@@ -58,22 +58,19 @@ pub struct PsoOptions {
     pub c2: f64,
     /// `v_max` of (37) as a fraction of each dimension's range: `v_max,j = velocity_limit ×
     /// (upper_j − lower_j)`, `v_min,j = −v_max,j`; initial velocities are uniform in
-    /// `[v_min,j, v_max,j]`. The paper gives no value. Default `0.1`: best or within a few
-    /// per cent of best among 0.03–1.0 at the paper's 50 × 5 budget on the 28-D test problems,
-    /// and better than larger values at 50 × 100 (example `quality`, `docs/benchmarks.md`).
-    /// Finite, > 0.
+    /// `[v_min,j, v_max,j]`. The paper gives no value. Default `0.1`, among the best of
+    /// 0.03–1.0 on the 28-D test problems (example `quality`). Finite, > 0.
     pub velocity_limit: f64,
-    /// When `Gbest` is refreshed. Default [`GbestUpdate::Synchronous`]: at the paper's 50 × 5
-    /// budget it reached a lower mean best cost than Algorithm 2's in-loop update
-    /// ([`GbestUpdate::Sequential`]) on all six 28-D test problems (example `quality`,
-    /// `docs/benchmarks.md`), it does not depend on particle order, and it can run in parallel.
+    /// When `Gbest` is refreshed. Default [`GbestUpdate::Synchronous`]: at the paper's budget
+    /// it converged further than Algorithm 2's in-loop update ([`GbestUpdate::Sequential`]) on
+    /// the 28-D test problems (example `quality`), it does not depend on particle order, and it
+    /// can run in parallel.
     pub gbest_update: GbestUpdate,
     /// How `r1`, `r2` of (34) are drawn. Default [`RandomCoefficients::PerParticle`], (34) as
-    /// printed: at the paper's 50 × 5 budget it reached a lower mean best cost than
-    /// [`RandomCoefficients::PerDimension`] on all six 28-D test problems, with half the
-    /// optimiser's own time; at large budgets (50 × 100 and more) per-dimension coefficients
-    /// converge further on smooth problems (sphere, Rosenbrock), so choose them there
-    /// (example `quality`, `docs/benchmarks.md`).
+    /// printed: at the paper's budget it converged further than
+    /// [`RandomCoefficients::PerDimension`] on the 28-D test problems, for fewer draws; at
+    /// large budgets per-dimension coefficients converge further on smooth problems (sphere,
+    /// Rosenbrock), so choose them there (example `quality`).
     pub random_coefficients: RandomCoefficients,
     /// Evaluate the swarm on rayon's current thread pool. Default `false`: the DMPC layer
     /// parallelises across agents, one swarm per thread. Requires
@@ -81,8 +78,7 @@ pub struct PsoOptions {
     /// [`validate`](Self::validate) rejects the pair rather than silently running serially.
     /// Results are bit-identical with or without it, on any number of threads. All rounds of
     /// a solve run inside one job on the pool, in tasks of at least `particles / (4 × threads)`
-    /// particles. Measured on two cores with a 200 ns objective: about break-even at the paper's
-    /// 50 × 5, 1.1–1.2× faster than serial at 50 × 100 (`docs/benchmarks.md`).
+    /// particles; it pays off only where a round's evaluations outweigh a fork and join.
     /// Ignored by [`Pso::minimize_batch`](crate::Pso::minimize_batch), where the batch
     /// objective decides how to evaluate.
     pub parallel: bool,

@@ -8,8 +8,7 @@ use std::time::{Duration, Instant};
 use mwmr_pso::{Objective, Pso};
 
 /// A dependent chain of `steps` add-multiply pairs over `x`: work the compiler cannot elide or
-/// vectorise away, a few ns per step (≈ 200 ns at ≈ 160 steps on the machine the docs were
-/// measured on).
+/// vectorise away, about a nanosecond per step.
 pub struct Chain {
     pub steps: usize,
 }
