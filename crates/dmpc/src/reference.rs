@@ -153,6 +153,43 @@ impl Reference {
         }
     }
 
+    /// The reference's world-frame velocity `(ẋ, ẏ, θ̇)` at time `t` (s); on a path, that of the
+    /// segment reached at `t` (the start of the next one at a junction).
+    pub fn velocity(&self, t: f64) -> Pose {
+        match self {
+            Reference::Line { velocity, .. } => Pose::new(velocity[0], velocity[1], 0.0),
+            Reference::Circle {
+                radius,
+                angular_rate,
+                phase,
+                ..
+            } => {
+                let phi = phase + angular_rate * t;
+                let v = radius * angular_rate;
+                Pose::new(-v * phi.sin(), v * phi.cos(), *angular_rate)
+            }
+            Reference::Path {
+                speed, segments, ..
+            } => {
+                let h = self.pose(t).z;
+                let mut remaining = (speed * t).max(0.0);
+                let mut rate = 0.0;
+                for seg in segments {
+                    let len = seg.length();
+                    rate = match *seg {
+                        PathSegment::Straight { .. } => 0.0,
+                        PathSegment::Arc { radius, angle } => angle.signum() * speed / radius,
+                    };
+                    if remaining < len {
+                        break;
+                    }
+                    remaining -= len;
+                }
+                Pose::new(speed * h.cos(), speed * h.sin(), rate)
+            }
+        }
+    }
+
     /// Total duration (s) of a [`Reference::Path`] at its speed; `None` for unbounded references.
     pub fn path_duration(&self) -> Option<f64> {
         match self {
@@ -169,6 +206,44 @@ mod tests {
     use super::*;
     use approx::assert_relative_eq;
     use std::f64::consts::{FRAC_PI_4, PI};
+
+    #[test]
+    fn velocity_is_the_derivative_of_the_pose() {
+        let refs = [
+            Reference::Line {
+                start: [1.0, 2.0],
+                velocity: [0.3, -0.4],
+                heading: 0.2,
+            },
+            Reference::Circle {
+                center: [7.5, 7.5],
+                radius: 5.0,
+                angular_rate: 0.035,
+                phase: 0.3,
+                heading_offset: PI / 2.0,
+            },
+            Reference::Path {
+                start: [0.0, 0.0],
+                start_heading: 0.5,
+                speed: 0.8,
+                segments: vec![
+                    PathSegment::Straight { length: 2.0 },
+                    PathSegment::Arc {
+                        radius: 1.5,
+                        angle: -FRAC_PI_4,
+                    },
+                    PathSegment::Straight { length: 3.0 },
+                ],
+            },
+        ];
+        let h = 1e-6;
+        for r in &refs {
+            for t in [0.3, 3.1, 4.0, 6.5] {
+                let fd = (r.pose(t + h) - r.pose(t - h)) / (2.0 * h);
+                assert_relative_eq!(r.velocity(t), fd, epsilon = 1e-6);
+            }
+        }
+    }
 
     #[test]
     fn line_is_eq_54() {

@@ -3,6 +3,7 @@
 //!
 //! Exit codes: 0 success, 2 bad input or usage, 1 a failure during a run, 130 interrupted.
 
+mod generate;
 mod output;
 mod plots;
 
@@ -38,6 +39,8 @@ enum Command {
     Run(RunArgs),
     /// Run several controllers over several seeds; print the paper's RMS table beside ours.
     Compare(CompareArgs),
+    /// Write a scenario of any size (grid, line, wedge, circle or random formation) as TOML.
+    Generate(generate::GenerateArgs),
     /// Load and check a scenario without running it; print warnings.
     Validate {
         /// The scenario file (TOML, see docs/scenarios.md).
@@ -121,6 +124,7 @@ fn main() -> ExitCode {
         Command::Run(a) => cmd_run(&a),
         Command::Compare(a) => cmd_compare(&a),
         Command::Validate { scenario } => cmd_validate(&scenario),
+        Command::Generate(a) => cmd_generate(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -147,6 +151,24 @@ fn print_warnings(path: &std::path::Path, warnings: &[String]) {
     for w in warnings {
         eprintln!("warning: {}: {w}", path.display());
     }
+}
+
+fn cmd_generate(a: &generate::GenerateArgs) -> Result<(), Failure> {
+    let text = generate::scenario_text(a).map_err(Failure::Input)?;
+    match a.out() {
+        Some(path) => {
+            let dir = path
+                .parent()
+                .filter(|d| !d.as_os_str().is_empty())
+                .unwrap_or_else(|| std::path::Path::new("."));
+            let name = path.file_name().and_then(|n| n.to_str()).ok_or_else(|| {
+                Failure::Input(format!("--out: not a file name: {}", path.display()))
+            })?;
+            output::write_atomic(dir, name, text.as_bytes()).map_err(Failure::Run)?;
+        }
+        None => print!("{text}"),
+    }
+    Ok(())
 }
 
 fn cmd_validate(path: &std::path::Path) -> Result<(), Failure> {

@@ -293,3 +293,58 @@ fn ctrl_c_stops_the_run_and_writes_nothing() {
     assert_eq!(out.status.code(), Some(130), "{}", text(&out.stderr));
     assert!(!dir.exists(), "output written by an interrupted run");
 }
+
+#[test]
+fn generated_scenarios_validate_and_run() {
+    let dir = scratch("generate");
+    std::fs::create_dir_all(&dir).expect("scratch dir");
+    for formation in ["grid", "line", "wedge", "circle", "random"] {
+        let file = dir.join(format!("{formation}.toml"));
+        let file_s = file.to_str().expect("utf-8 path");
+        let out = run(&[
+            "generate",
+            "--formation",
+            formation,
+            "--robots",
+            "5",
+            "--spacing",
+            "1.5",
+            "--offset",
+            "0.2",
+            "--obstacles",
+            "1",
+            "--duration",
+            "20",
+            "--out",
+            file_s,
+        ]);
+        assert!(out.status.success(), "{}", text(&out.stderr));
+        let v = run(&["validate", file_s]);
+        assert!(v.status.success(), "{formation}: {}", text(&v.stderr));
+        assert!(text(&v.stdout).contains("5 robots, 1 obstacles"), "{}", text(&v.stdout));
+    }
+    // To stdout, and what it prints runs (shortened).
+    let out = run(&["generate", "--robots", "2", "--duration", "0.1"]);
+    assert!(out.status.success());
+    let file = dir.join("stdout.toml");
+    std::fs::write(&file, &out.stdout).expect("write");
+    let r = run(&["run", file.to_str().expect("utf-8"), "--json", "-q"]);
+    assert!(r.status.success(), "{}", text(&r.stderr));
+    let summary: serde_json::Value = serde_json::from_slice(&r.stdout).expect("json");
+    assert_eq!(summary["robots"], 2);
+}
+
+#[test]
+fn generate_rejects_impossible_geometry_naming_the_option() {
+    for (args, flag) in [
+        (vec!["generate", "--spacing", "0.3"], "--spacing"),
+        (vec!["generate", "--offset", "0.6"], "--offset"),
+        (vec!["generate", "--robots", "0"], "--robots"),
+        (vec!["generate", "--obstacles", "40", "--duration", "2"], "--obstacles"),
+    ] {
+        let out = run(&args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        assert!(text(&out.stderr).contains(flag), "{args:?}: {}", text(&out.stderr));
+        assert!(out.stdout.is_empty(), "nothing written on error");
+    }
+}

@@ -6,6 +6,7 @@
 
 pub mod compare;
 pub mod error;
+pub mod generate;
 pub mod metrics;
 pub mod paper;
 pub mod run;
