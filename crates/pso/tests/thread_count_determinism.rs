@@ -2,7 +2,7 @@
 //! switch, through either entry point, and across reuse of one workspace.
 
 use mwmr_pso::test_functions::rastrigin;
-use mwmr_pso::{GbestUpdate, Pso, PsoOptions};
+use mwmr_pso::{GbestUpdate, Pso, PsoOptions, Solution};
 
 const D: usize = 28;
 
@@ -15,13 +15,17 @@ fn options(parallel: bool, update: GbestUpdate) -> PsoOptions {
     }
 }
 
-/// Every bit of a solve: position, cost and history.
-fn fingerprint(pso: &mut Pso, seed: u64) -> Vec<u64> {
-    let s = pso.minimize(&rastrigin, &[], seed).expect("solve");
+/// Every bit of a solution: position, cost and history.
+fn bits(s: &Solution) -> Vec<u64> {
     let mut bits: Vec<u64> = s.best_position.iter().map(|v| v.to_bits()).collect();
     bits.push(s.best_cost.to_bits());
     bits.extend(s.history.iter().map(|v| v.to_bits()));
     bits
+}
+
+/// Every bit of a solve of Rastrigin.
+fn fingerprint(pso: &mut Pso, seed: u64) -> Vec<u64> {
+    bits(pso.minimize(&rastrigin, &[], seed).expect("solve"))
 }
 
 fn in_pool(threads: usize, options: PsoOptions, seed: u64) -> Vec<u64> {
@@ -69,10 +73,7 @@ fn batch_entry_point_matches_the_pointwise_one() {
             }
         };
         let s = pso.minimize_batch(&mut batch, &[], 11).expect("solve");
-        let mut bits: Vec<u64> = s.best_position.iter().map(|v| v.to_bits()).collect();
-        bits.push(s.best_cost.to_bits());
-        bits.extend(s.history.iter().map(|v| v.to_bits()));
-        assert_eq!(point, bits, "{update:?}");
+        assert_eq!(point, bits(s), "{update:?}");
     }
 }
 
@@ -142,9 +143,7 @@ fn warm_starts_give_the_same_bits_serially_and_in_parallel() {
             };
             let mut pso = Pso::new(&[-5.12; D], &[5.12; D], options).expect("valid");
             let s = pso.minimize(&rastrigin, &warm, 17).expect("solve");
-            let mut bits: Vec<u64> = s.best_position.iter().map(|v| v.to_bits()).collect();
-            bits.push(s.best_cost.to_bits());
-            (bits, s.best_cost)
+            (bits(s), s.best_cost)
         })
     };
     let (serial, cost) = run(1, false);
