@@ -103,6 +103,7 @@ impl<'a> Limits for PerDim<'a> {
 }
 
 impl Bounds {
+    /// The box, checked ([`check_bounds`]), and its derived limits.
     pub(crate) fn new(lower: &[f64], upper: &[f64], velocity_limit: f64) -> Result<Self, PsoError> {
         check_bounds(lower, upper)?;
         let n = lower.len();
@@ -144,6 +145,7 @@ impl Bounds {
     }
 }
 
+/// Bounds of equal, non-zero lengths, finite, with `lower[j] ≤ upper[j]` and a finite width.
 pub(crate) fn check_bounds(lower: &[f64], upper: &[f64]) -> Result<(), PsoError> {
     if lower.is_empty() && upper.is_empty() {
         return Err(PsoError::EmptyBounds);
