@@ -6,10 +6,13 @@
 //! it. So a change is accepted only if the file with that change would be, the error names the
 //! field as the command line does, and the held scenario is always valid. Several changes that
 //! are only consistent together (say, robots and formation offsets) go through `update`.
+//! Settings are named by their dotted path, a [`FieldPath`] of the tree: the notation in which
+//! a [`mwmr_dmpc::ScenarioError`] names its field.
 
 use std::path::PathBuf;
 
 use mwmr_dmpc::Scenario;
+use mwmr_dmpc::sim::scenario::{FieldPath, FieldPathError};
 use pyo3::exceptions::{PyAttributeError, PyKeyError, PyTypeError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
@@ -18,118 +21,14 @@ use toml::Value;
 use crate::convert::py_to_json;
 use crate::errors::{Kind, scenario_err};
 
-/// One step of a dotted path: a key or a list index.
-#[derive(Clone, Debug, PartialEq)]
-enum Segment {
-    Key(String),
-    Index(usize),
+/// A path that does not parse, or is not in the scenario, as a `KeyError` with the path's message.
+fn path_err(e: &FieldPathError) -> PyErr {
+    PyKeyError::new_err(e.to_string())
 }
 
-/// `robots[0].position` → `robots`, `0`, `position`.
-fn parse_path(path: &str) -> PyResult<Vec<Segment>> {
-    let bad = || {
-        PyKeyError::new_err(format!(
-            "invalid setting path `{path}`: expected e.g. `pso.particles` or `robots[0].position`"
-        ))
-    };
-    let mut segments = Vec::new();
-    for part in path.split('.') {
-        let (key, mut rest) = match part.find('[') {
-            Some(i) => (&part[..i], &part[i..]),
-            None => (part, ""),
-        };
-        if key.is_empty() {
-            return Err(bad());
-        }
-        segments.push(Segment::Key(key.to_owned()));
-        while !rest.is_empty() {
-            let close = rest.find(']').ok_or_else(bad)?;
-            let index: usize = rest
-                .get(1..close)
-                .and_then(|s| s.parse().ok())
-                .ok_or_else(bad)?;
-            segments.push(Segment::Index(index));
-            rest = &rest[close + 1..];
-            if !rest.is_empty() && !rest.starts_with('[') {
-                return Err(bad());
-            }
-        }
-    }
-    Ok(segments)
-}
-
-fn describe(segments: &[Segment]) -> String {
-    let mut out = String::new();
-    for s in segments {
-        match s {
-            Segment::Key(k) => {
-                if !out.is_empty() {
-                    out.push('.');
-                }
-                out.push_str(k);
-            }
-            Segment::Index(i) => out.push_str(&format!("[{i}]")),
-        }
-    }
-    out
-}
-
-/// The value at `segments`, or a `KeyError` naming the first missing part.
-fn lookup<'a>(tree: &'a Value, segments: &[Segment]) -> PyResult<&'a Value> {
-    let mut node = tree;
-    for (depth, s) in segments.iter().enumerate() {
-        let next = match (s, node) {
-            (Segment::Key(k), Value::Table(t)) => t.get(k),
-            (Segment::Index(i), Value::Array(a)) => a.get(*i),
-            _ => None,
-        };
-        node = next.ok_or_else(|| {
-            PyKeyError::new_err(format!(
-                "the scenario has no setting `{}`",
-                describe(&segments[..=depth])
-            ))
-        })?;
-    }
-    Ok(node)
-}
-
-/// Puts `value` at `segments` (`None` removes the key), creating missing tables on the way.
-fn assign(tree: &mut Value, segments: &[Segment], value: Option<Value>) -> PyResult<()> {
-    let Some((last, parents)) = segments.split_last() else {
-        return Err(PyKeyError::new_err("empty setting path"));
-    };
-    let mut node = tree;
-    for (depth, s) in parents.iter().enumerate() {
-        let missing = || {
-            PyKeyError::new_err(format!(
-                "the scenario has no setting `{}`",
-                describe(&segments[..=depth])
-            ))
-        };
-        node = match (s, node) {
-            (Segment::Key(k), Value::Table(t)) => t
-                .entry(k.clone())
-                .or_insert_with(|| Value::Table(toml::Table::new())),
-            (Segment::Index(i), Value::Array(a)) => a.get_mut(*i).ok_or_else(missing)?,
-            _ => return Err(missing()),
-        };
-    }
-    match (last, node, value) {
-        (Segment::Key(k), Value::Table(t), Some(v)) => {
-            t.insert(k.clone(), v);
-        }
-        (Segment::Key(k), Value::Table(t), None) => {
-            t.remove(k);
-        }
-        (Segment::Index(i), Value::Array(a), Some(v)) if *i < a.len() => a[*i] = v,
-        _ => {
-            return Err(PyKeyError::new_err(format!(
-                "the scenario has no setting `{}`",
-                describe(segments)
-            )));
-        }
-    }
-    Ok(())
+/// `robots[0].position` as a [`FieldPath`], or a `KeyError`.
+fn parse_path(path: &str) -> PyResult<FieldPath> {
+    FieldPath::parse(path).map_err(|e| path_err(&e))
 }
 
 /// A JSON-like tree as a TOML value; `null`s inside lists or tables are dropped (TOML has none).
@@ -225,8 +124,9 @@ impl PyScenario {
     fn apply(&mut self, changes: Vec<(String, serde_json::Value)>) -> PyResult<()> {
         let mut tree = self.tree()?;
         for (path, value) in changes {
-            let segments = parse_path(&path)?;
-            assign(&mut tree, &segments, json_to_toml(value))?;
+            parse_path(&path)?
+                .set(&mut tree, json_to_toml(value))
+                .map_err(|e| path_err(&e))?;
         }
         let text = toml::to_string(&tree)
             .map_err(|e| Kind::Scenario.err(format!("cannot write the scenario as TOML: {e}")))?;
@@ -241,15 +141,14 @@ impl PyScenario {
         path: &str,
     ) -> PyResult<Bound<'py, PyAny>> {
         let tree = self.tree()?;
-        toml_to_py(py, lookup(&tree, &parse_path(path)?)?)
+        let value = parse_path(path)?.lookup(&tree).map_err(|e| path_err(&e))?;
+        toml_to_py(py, value)
     }
 
     fn is_table(&self, path: &str) -> PyResult<bool> {
         let tree = self.tree()?;
-        Ok(matches!(
-            lookup(&tree, &parse_path(path)?)?,
-            Value::Table(_)
-        ))
+        let value = parse_path(path)?.lookup(&tree).map_err(|e| path_err(&e))?;
+        Ok(matches!(value, Value::Table(_)))
     }
 
     fn set_value(&mut self, path: &str, value: &Bound<'_, PyAny>) -> PyResult<()> {
