@@ -29,6 +29,15 @@ def _cli_binary() -> Path | None:
 
 
 @pytest.fixture(scope="session")
+def cli_exe() -> Path:
+    """The built ``mwmr-sim`` binary (skips when it is not built)."""
+    exe = _cli_binary()
+    if exe is None:
+        pytest.skip("mwmr-sim is not built")
+    return exe
+
+
+@pytest.fixture(scope="session")
 def cli() -> Callable[..., Any]:
     """Runs ``mwmr-sim ARGS --json`` and returns the parsed JSON. Uses the built binary, or
     builds it with cargo when it is missing (skips if there is no cargo either)."""

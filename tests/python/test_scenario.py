@@ -3,7 +3,10 @@
 from __future__ import annotations
 
 import copy
+import subprocess
+from pathlib import Path
 
+import numpy as np
 import pytest
 from conftest import EXAMPLES, SCENARIOS
 
@@ -140,3 +143,31 @@ def test_obstacles_are_exposed() -> None:
     assert len(s.obstacles) == 2
     assert all(o["shape"] in ("circle", "rectangle") for o in s.obstacles)
     assert "center" in s.obstacles[0]
+
+
+def test_generate_matches_the_command_line(tmp_path: Path, cli_exe: Path) -> None:
+    s = mwmr.Scenario.generate(formation="wedge", robots=7, spacing=1.5, offset=0.2, seed=3)
+    assert len(s.robots) == 7
+    assert s.robots[0]["leader"] is True
+    # The same options through mwmr-sim generate give the same scenario.
+    out = tmp_path / "wedge.toml"
+    subprocess.run(
+        [str(cli_exe), "generate", "--formation", "wedge", "--robots", "7", "--spacing", "1.5",
+         "--offset", "0.2", "--seed", "3", "--out", str(out)],
+        check=True,
+    )
+    assert mwmr.Scenario.load(out) == s
+    # Offsets are centred and one spacing apart along each arm.
+    offsets = np.asarray(s.formation.offsets)
+    np.testing.assert_allclose(offsets.mean(axis=0), [0.0, 0.0], atol=1e-12)
+    assert np.linalg.norm(offsets[1] - offsets[3]) == pytest.approx(1.5)
+
+
+def test_generate_rejects_bad_options_naming_them() -> None:
+    with pytest.raises(mwmr.ScenarioError, match="spacing"):
+        mwmr.Scenario.generate(spacing=0.1)
+    with pytest.raises(mwmr.ScenarioError, match="formation|variant"):
+        mwmr.Scenario.generate(formation="hexagon")
+    with pytest.raises(TypeError, match="robot"):
+        mwmr.Scenario.generate(robot=4)
+    assert mwmr.Scenario.generate(start="moving").robots[0]["velocity"] != [0.0, 0.0]

@@ -9,6 +9,7 @@
 mod compare;
 mod convert;
 mod errors;
+mod generate;
 mod model;
 mod optimize;
 mod run;

@@ -193,6 +193,24 @@ impl PyScenario {
         })
     }
 
+    /// A generated scenario, as ``mwmr-sim generate`` writes it, from keyword options:
+    /// ``formation`` (``"grid"``, ``"line"``, ``"wedge"``, ``"circle"``, ``"random"``), ``robots``,
+    /// ``spacing``, ``reference`` (``"line"``, ``"circle"``, ``"path"``), ``speed``, ``heading``,
+    /// ``turn_radius``, ``start`` (``"at_rest"``, ``"moving"``), ``offset``, ``heading_error``,
+    /// ``obstacles``, ``obstacle_radius``, ``duration``, ``seed``, ``name`` (docs/scenarios.md).
+    ///
+    /// Raises :class:`ScenarioError` naming the option that makes no scenario, ``TypeError`` for
+    /// an unknown option.
+    #[staticmethod]
+    #[pyo3(signature = (**options))]
+    fn generate(options: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
+        let inner = crate::generate::generate_from_kwargs(options)?;
+        Ok(Self {
+            origin: format!("<generated {}>", inner.name),
+            inner,
+        })
+    }
+
     /// Parses and validates a scenario from TOML text; ``origin`` names it in error messages.
     #[staticmethod]
     #[pyo3(signature = (text, origin = "<string>"))]

@@ -53,6 +53,7 @@ pub enum ReferenceKind {
 pub enum StartKind {
     /// At rest.
     #[default]
+    #[serde(alias = "at-rest")]
     AtRest,
     /// Moving with the reference's initial velocity.
     Moving,
