@@ -1,4 +1,4 @@
-//! The SQP line search's step damping (module docs of `mwmr_dmpc::sqp`, "Line search"): where the
+//! The SQP line search's step damping (module docs of `mwmr_dmpc::controllers::sqp`, "Line search"): where the
 //! Gauss–Newton model misses curvature, full steps overshoot and the iterates oscillate along
 //! one direction (each step about −0.57 times the previous one, a linear tail of many QPs).
 //! Trying the minimum of the parabola through φ(0), φ'(0) and φ(1) cuts that tail: on the

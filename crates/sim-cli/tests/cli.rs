@@ -321,7 +321,11 @@ fn generated_scenarios_validate_and_run() {
         assert!(out.status.success(), "{}", text(&out.stderr));
         let v = run(&["validate", file_s]);
         assert!(v.status.success(), "{formation}: {}", text(&v.stderr));
-        assert!(text(&v.stdout).contains("5 robots, 1 obstacles"), "{}", text(&v.stdout));
+        assert!(
+            text(&v.stdout).contains("5 robots, 1 obstacles"),
+            "{}",
+            text(&v.stdout)
+        );
     }
     // To stdout, and what it prints runs (shortened).
     let out = run(&["generate", "--robots", "2", "--duration", "0.1"]);
@@ -340,11 +344,18 @@ fn generate_rejects_impossible_geometry_naming_the_option() {
         (vec!["generate", "--spacing", "0.3"], "--spacing"),
         (vec!["generate", "--offset", "0.6"], "--offset"),
         (vec!["generate", "--robots", "0"], "--robots"),
-        (vec!["generate", "--obstacles", "40", "--duration", "2"], "--obstacles"),
+        (
+            vec!["generate", "--obstacles", "40", "--duration", "2"],
+            "--obstacles",
+        ),
     ] {
         let out = run(&args);
         assert_eq!(out.status.code(), Some(2), "{args:?}");
-        assert!(text(&out.stderr).contains(flag), "{args:?}: {}", text(&out.stderr));
+        assert!(
+            text(&out.stderr).contains(flag),
+            "{args:?}: {}",
+            text(&out.stderr)
+        );
         assert!(out.stdout.is_empty(), "nothing written on error");
     }
 }

@@ -57,7 +57,7 @@ fn firas(gain: f64, rho: f64, rho0: f64) -> f64 {
 ///
 /// ```
 /// use mwmr_dmpc::{Controller, Observation, Plan, Reference, DmpcSettings};
-/// use mwmr_dmpc::pid::{PidController, PidSettings};
+/// use mwmr_dmpc::{PidController, PidSettings};
 /// use mwmr_model::{RobotModel, RobotParams, State};
 /// let model = RobotModel::new(RobotParams::default())?;
 /// let mut pid = PidController::new(1, model, &DmpcSettings::default(), &PidSettings::default())?;

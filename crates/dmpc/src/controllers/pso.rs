@@ -52,7 +52,7 @@ impl PsoDmpc {
     /// options or an empty torque box.
     ///
     /// ```
-    /// use mwmr_dmpc::{Controller, Observation, Plan, pso_dmpc::PsoDmpc, DmpcSettings};
+    /// use mwmr_dmpc::{Controller, Observation, Plan, PsoDmpc, DmpcSettings};
     /// use mwmr_dmpc::reference::Reference;
     /// use mwmr_model::{RobotModel, RobotParams, State};
     /// let model = RobotModel::new(RobotParams::default())?;

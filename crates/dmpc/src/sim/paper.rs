@@ -34,7 +34,7 @@ const fn rms(x: f64, y: f64, theta: f64) -> Rms {
 /// Table `table` (4, 7 or 10) of the paper, or `None` for any other number.
 ///
 /// ```
-/// use mwmr_dmpc::{paper::paper_table, ControllerKind};
+/// use mwmr_dmpc::{sim::paper::paper_table, ControllerKind};
 /// let t = paper_table(4).unwrap();
 /// assert_eq!(t.example, 1);
 /// assert!(t.rms(ControllerKind::Pso).unwrap().x < t.rms(ControllerKind::Pid).unwrap().x);

@@ -118,7 +118,7 @@ pub fn build_controller(
 /// scenario (never a panic).
 ///
 /// ```
-/// use mwmr_dmpc::{RobotSpec, Scenario, ControllerKind, Formation, run::run};
+/// use mwmr_dmpc::{RobotSpec, Scenario, ControllerKind, Formation, run};
 /// use mwmr_dmpc::reference::Reference;
 /// let scenario = Scenario {
 ///     duration: 0.1,
@@ -131,7 +131,7 @@ pub fn build_controller(
 /// let record = run(&scenario, ControllerKind::Pso, 1, &mut |_, _| true)?;
 /// assert_eq!(record.summary.steps, 4);
 /// assert_eq!(record.states.len(), 5);
-/// # Ok::<(), mwmr_dmpc::DmpcError>(())
+/// # Ok::<(), mwmr_dmpc::SimError>(())
 /// ```
 pub fn run(
     scenario: &Scenario,
