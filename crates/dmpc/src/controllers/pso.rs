@@ -13,7 +13,7 @@
 //! so a solve never returns anything worse than continuing the previous plan. Off gives the
 //! paper's Algorithm 2 (every particle drawn at random in the box).
 //!
-//! **Seeding**: every solve's randomness comes from [`solve_seed`]`(run seed, robot id, step)`,
+//! **Seeding**: every solve's randomness comes from [`crate::seed::pso_solve_seed`]`(run seed, robot id, step)`,
 //! a SplitMix64 mix, so a run is bit-identical whatever the number of threads and the order in
 //! which agents are solved.
 //!

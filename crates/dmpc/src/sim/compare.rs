@@ -69,7 +69,7 @@ pub struct RunRow {
     pub min_robot_distance: Option<f64>,
     /// Smallest clearance to an obstacle (m).
     pub min_obstacle_clearance: Option<f64>,
-    /// Safety violations (see [`crate::metrics`]).
+    /// Safety violations (see [`crate::sim::metrics`]).
     pub safety_violations: Option<usize>,
     /// Solver fallbacks.
     pub solver_fallbacks: Option<usize>,

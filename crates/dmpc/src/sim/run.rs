@@ -113,9 +113,8 @@ pub fn build_controller(
 /// every step.
 ///
 /// ## Errors
-/// [`SimError::Interrupted`] when `on_step` returns false; [`DmpcError::Scenario`] /
-/// [`DmpcError::InvalidSetting`] / [`DmpcError::Model`] / [`DmpcError::Pso`] for an invalid
-/// scenario (never a panic).
+/// [`SimError::Interrupted`] when `on_step` returns false; [`SimError::Scenario`] for an invalid
+/// scenario and [`SimError::Dmpc`] for settings a controller rejects (never a panic).
 ///
 /// ```
 /// use mwmr_dmpc::{RobotSpec, Scenario, ControllerKind, Formation, run};
