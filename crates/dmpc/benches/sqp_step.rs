@@ -7,18 +7,18 @@
 //!
 //! `cargo bench -p mwmr-dmpc --bench sqp_step`
 
-#[path = "support/gap_problems.rs"]
-mod gap_problems;
+#[path = "../tests/common/mod.rs"]
+mod common;
 
+use common::gap_problems;
 use criterion::{Criterion, criterion_group, criterion_main};
 use mwmr_dmpc::{Controller, DmpcSettings, Plan, Problem};
 use mwmr_dmpc::{SqpController, SqpSettings};
-use mwmr_model::{RobotModel, RobotParams};
 use mwmr_pso::{Pso, PsoOptions};
 use std::hint::black_box;
 
 fn bench(c: &mut Criterion) {
-    let model = RobotModel::new(RobotParams::default()).expect("paper parameters");
+    let model = common::model();
     let dmpc = DmpcSettings::default();
     // A follower near obstacle 1 with three neighbours (case 2 of the gap study).
     let cases = gap_problems::cases(&model, dmpc.horizon, 20, 2024);

@@ -1,9 +1,9 @@
 //! How far is PSO's cost from SQP's on the same single-step problems?
 //!
-//! Builds 20 recorded agent-steps in Example 1-like situations (`benches/support`), solves each
-//! with SQP-DMPC (the paper's settings: random initial guess in the torque box, `I_max = 30`)
-//! and with PSO at three budgets (50 × 5 as in the paper, 50 × 20, 100 × 50), and prints the
-//! costs (26) and the relative gaps as a Markdown table.
+//! Builds 20 recorded agent-steps in Example 1-like situations (`tests/common/gap_problems.rs`),
+//! solves each with SQP-DMPC (the paper's settings: random initial guess in the torque box,
+//! `I_max = 30`) and with PSO at three budgets (50 × 5 as in the paper, 50 × 20, 100 × 50), and
+//! prints the costs (26) and the relative gaps as a Markdown table.
 //!
 //! `cargo run --release -p mwmr-dmpc --example optimality_gap`
 //!
@@ -16,19 +16,20 @@
 //! `SQP_TRACE=<case #>` (`SQP_TRACE_WARM=<case #>`) also prints that case's cold (warm)
 //! iterations (`SqpController::trace`) to stderr.
 
-#[path = "../benches/support/gap_problems.rs"]
-mod gap_problems;
+#[path = "../tests/common/mod.rs"]
+mod common;
 
+use common::gap_problems;
 use mwmr_dmpc::{Controller, DmpcSettings, Plan, Problem};
 use mwmr_dmpc::{SqpController, SqpSettings};
-use mwmr_model::{RobotModel, RobotParams};
+use mwmr_model::RobotModel;
 use mwmr_pso::{Pso, PsoOptions};
 use std::time::Instant;
 
 const SEEDS: u64 = 5;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let model = RobotModel::new(RobotParams::default())?;
+    let model = common::model();
     let dmpc = DmpcSettings::default();
     let n = dmpc.horizon;
     let cases = gap_problems::cases(&model, n, 20, 2024);

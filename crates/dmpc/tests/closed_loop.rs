@@ -4,7 +4,9 @@
 
 mod common;
 
-use common::{exact_plant, lone_leader, position_rms_after, robot};
+use common::{
+    diagonal_line, exact_plant, example1, line_along_x, lone_leader, position_rms_after, robot,
+};
 use mwmr_dmpc::reference::Reference;
 use mwmr_dmpc::{ControllerKind, Formation, Scenario, run};
 use std::f64::consts::FRAC_PI_2;
@@ -17,14 +19,9 @@ fn go(s: &Scenario) -> mwmr_dmpc::RunRecord {
 fn lone_leader_tracks_a_line() {
     // 0.5 m/s along a diagonal, heading π/4 held; RMS position error after a 1 s transient
     // below 5 cm (the robot moves 1.25 cm per step).
-    let r = Reference::Line {
-        start: [0.0, 0.0],
-        velocity: [0.3, 0.4],
-        heading: std::f64::consts::FRAC_PI_4,
-    };
     // Over several seeds; the heading as an RMS after the transient (a single sample of it
     // carries the optimizer's step-to-step noise).
-    let s = lone_leader(r, 4.0);
+    let s = lone_leader(diagonal_line(), 4.0);
     for seed in 0..6 {
         let rec = run(&s, ControllerKind::Pso, seed, &mut |_, _| true).expect("scenario is valid");
         let rms = position_rms_after(&rec, 1.0);
@@ -84,11 +81,7 @@ fn followers_that_never_see_the_reference_reach_the_formation() {
             offsets: offsets.clone(),
             changes: vec![],
         },
-        reference: Some(Reference::Line {
-            start: [0.0, 0.0],
-            velocity: [0.3, 0.0],
-            heading: 0.0,
-        }),
+        reference: Some(line_along_x()),
         plant: exact_plant(),
         ..Scenario::default()
     };
@@ -174,11 +167,7 @@ fn a_formation_change_moves_the_followers_to_their_new_slots() {
                 offsets: new.clone(),
             }],
         },
-        reference: Some(Reference::Line {
-            start: [0.0, 0.0],
-            velocity: [0.3, 0.0],
-            heading: 0.0,
-        }),
+        reference: Some(line_along_x()),
         plant: exact_plant(),
         ..Scenario::default()
     };
@@ -208,7 +197,7 @@ fn a_formation_change_moves_the_followers_to_their_new_slots() {
 /// formation with the reference velocity, exact plant, no obstacles: nothing but the consensus
 /// loop (31) can move them off their slots.
 fn square_on_the_line(leader_gain: f64) -> Scenario {
-    let offsets = vec![[0.5, 0.5], [-0.5, 0.5], [0.5, -0.5], [-0.5, -0.5]];
+    let offsets = example1::OFFSETS.to_vec();
     let heading = std::f64::consts::FRAC_PI_4;
     let robots = offsets
         .iter()
@@ -226,11 +215,7 @@ fn square_on_the_line(leader_gain: f64) -> Scenario {
             offsets,
             changes: vec![],
         },
-        reference: Some(Reference::Line {
-            start: [2.0, 2.0],
-            velocity: [1.0, 1.0],
-            heading,
-        }),
+        reference: Some(example1::reference()),
         plant: exact_plant(),
         ..Scenario::default()
     };

@@ -3,18 +3,12 @@
 
 mod common;
 
-use common::{lone_leader, position_rms_after};
-use mwmr_dmpc::reference::Reference;
+use common::{diagonal_line, lone_leader, position_rms_after};
 use mwmr_dmpc::{ControllerKind, run};
 use mwmr_model::PlantSettings;
 
 fn rms(seed: u64, enabled: bool) -> f64 {
-    let r = Reference::Line {
-        start: [0.0, 0.0],
-        velocity: [0.3, 0.4],
-        heading: std::f64::consts::FRAC_PI_4,
-    };
-    let mut s = lone_leader(r, 3.0);
+    let mut s = lone_leader(diagonal_line(), 3.0);
     s.plant = PlantSettings::default();
     s.compensator.enabled = enabled;
     let rec = run(&s, ControllerKind::Pso, seed, &mut |_, _| true).expect("valid");

@@ -3,8 +3,7 @@
 
 mod common;
 
-use common::robot;
-use mwmr_dmpc::reference::Reference;
+use common::{line_along_x, lone_leader_observation, robot};
 use mwmr_dmpc::sim::run::run_with;
 use mwmr_dmpc::{
     AgentMessage, Controller, DmpcError, Formation, Observation, Plan, PsoDmpc, Scenario,
@@ -58,11 +57,7 @@ fn scenario(far: f64) -> Scenario {
             offsets: vec![[0.0, 0.0], [-0.7, 0.5], [1.0, 0.0]],
             changes: vec![],
         },
-        reference: Some(Reference::Line {
-            start: [0.0, 0.0],
-            velocity: [0.3, 0.0],
-            heading: 0.0,
-        }),
+        reference: Some(line_along_x()),
         // Model uncertainty and disturbance: the true state differs from any prediction.
         plant: PlantSettings::default(),
         ..Scenario::default()
@@ -182,16 +177,12 @@ fn a_solve_is_a_function_of_the_own_observation_only() {
     let model = RobotModel::new(s.robot.clone()).expect("valid");
     let mut c = PsoDmpc::new(1, model, &s.dmpc, &s.pso, 9).expect("valid");
     let mut plan = Plan::default();
+    let reference = s.reference.as_ref().expect("the leader's reference");
     for seen in &logs[0] {
         let obs = Observation {
-            id: 1,
-            step: seen.step,
             time: seen.step as f64 * s.robot.sample_time,
-            state: &seen.state,
-            offset: [0.0, 0.0],
-            reference: s.reference.as_ref(),
             inbox: &seen.inbox,
-            obstacles: &[],
+            ..lone_leader_observation(seen.step, &seen.state, reference, &[])
         };
         c.solve(&obs, &mut plan);
         assert_eq!(plan, seen.plan, "step {}", seen.step);

@@ -3,13 +3,12 @@
 //! model's.
 #![deny(clippy::float_cmp)]
 
-use mwmr_dmpc::{Controller, DmpcSettings, Observation, Plan, Reference};
-use mwmr_dmpc::{PidController, PidSettings};
-use mwmr_model::{Integrator, Pose, RobotModel, RobotParams, State};
+mod common;
 
-fn model() -> RobotModel {
-    RobotModel::new(RobotParams::default()).expect("paper parameters are valid")
-}
+use common::{lone_leader_observation, model};
+use mwmr_dmpc::{Controller, DmpcSettings, Plan, Reference};
+use mwmr_dmpc::{PidController, PidSettings};
+use mwmr_model::{Integrator, Pose, RobotParams, State};
 
 /// Closed loop towards the fixed pose `target` for `steps` steps; returns the poses and the
 /// applied torques.
@@ -22,23 +21,15 @@ fn run(settings: &PidSettings, target: [f64; 3], steps: usize) -> (Vec<Pose>, Ve
         velocity: [0.0, 0.0],
         heading: target[2],
     };
-    let ts = m.params().sample_time;
     let mut state = State::default();
     let mut plan = Plan::default();
     let mut poses = vec![state.pose];
     let mut torques = Vec::new();
     for k in 0..steps {
-        let obs = Observation {
-            id: 1,
-            step: k as u64,
-            time: k as f64 * ts,
-            state: &state,
-            offset: [0.0, 0.0],
-            reference: Some(&reference),
-            inbox: &[],
-            obstacles: &[],
-        };
-        pid.solve(&obs, &mut plan);
+        pid.solve(
+            &lone_leader_observation(k as u64, &state, &reference, &[]),
+            &mut plan,
+        );
         let u = plan.controls[0];
         assert_eq!(plan.controls.len(), 7);
         assert_eq!(plan.states.len(), 8);
@@ -122,17 +113,10 @@ fn anti_windup_limits_overshoot() {
     let state = State::default();
     let mut plan = Plan::default();
     for k in 0..100 {
-        let obs = Observation {
-            id: 1,
-            step: k,
-            time: 0.025 * k as f64,
-            state: &state,
-            offset: [0.0, 0.0],
-            reference: Some(&reference),
-            inbox: &[],
-            obstacles: &[],
-        };
-        pid.solve(&obs, &mut plan);
+        pid.solve(
+            &lone_leader_observation(k, &state, &reference, &[]),
+            &mut plan,
+        );
     }
     assert!(pid.integral().amax() <= 0.05 + 1e-15);
 }

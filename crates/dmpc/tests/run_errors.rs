@@ -2,21 +2,13 @@
 
 mod common;
 
-use common::{lone_leader, robot};
+use common::{line_along_x, lone_leader, robot};
 use mwmr_dmpc::reference::Reference;
 use mwmr_dmpc::{ControllerKind, SimError, run};
 
-fn line() -> Reference {
-    Reference::Line {
-        start: [0.0, 0.0],
-        velocity: [0.3, 0.0],
-        heading: 0.0,
-    }
-}
-
 #[test]
 fn two_leaders_are_rejected() {
-    let mut s = lone_leader(line(), 0.5);
+    let mut s = lone_leader(line_along_x(), 0.5);
     s.robots.push(robot(2, [1.0, 0.0], 0.0, true));
     s.formation.offsets.push([1.0, 0.0]);
     let e = run(&s, ControllerKind::Pso, 0, &mut |_, _| true).unwrap_err();
@@ -26,17 +18,17 @@ fn two_leaders_are_rejected() {
 
 #[test]
 fn missing_reference_and_wrong_offset_count_are_rejected() {
-    let mut s = lone_leader(line(), 0.5);
+    let mut s = lone_leader(line_along_x(), 0.5);
     s.reference = None;
     assert!(run(&s, ControllerKind::Pso, 0, &mut |_, _| true).is_err());
-    let mut s = lone_leader(line(), 0.5);
+    let mut s = lone_leader(line_along_x(), 0.5);
     s.formation.offsets.push([0.0, 1.0]);
     assert!(run(&s, ControllerKind::Pso, 0, &mut |_, _| true).is_err());
 }
 
 #[test]
 fn returning_false_interrupts() {
-    let s = lone_leader(line(), 1.0);
+    let s = lone_leader(line_along_x(), 1.0);
     let mut calls = 0;
     let e = run(&s, ControllerKind::Pso, 0, &mut |done, total| {
         calls += 1;
@@ -50,7 +42,7 @@ fn returning_false_interrupts() {
 
 #[test]
 fn record_shapes_follow_the_api() {
-    let mut s = lone_leader(line(), 0.25);
+    let mut s = lone_leader(line_along_x(), 0.25);
     s.robots.push(robot(2, [-1.0, 0.0], 0.0, false));
     s.robots.push(robot(3, [-1.0, 1.0], 0.0, false));
     s.formation.offsets = vec![[0.0, 0.0], [-1.0, 0.0], [-1.0, 1.0]];
@@ -98,7 +90,7 @@ fn record_shapes_follow_the_api() {
 #[test]
 fn initial_wheel_speeds_follow_the_spec_velocity() {
     // A robot spawned at (1, 1) m/s, ω = π/4 (Table 2) has exactly that world velocity at t = 0.
-    let mut s = lone_leader(line(), 0.025);
+    let mut s = lone_leader(line_along_x(), 0.025);
     s.robots[0].velocity = [1.0, 1.0];
     s.robots[0].angular_velocity = std::f64::consts::FRAC_PI_4;
     s.robots[0].heading = std::f64::consts::FRAC_PI_3;
@@ -146,7 +138,7 @@ fn recorded_errors_are_the_wrapped_differences_and_give_the_rms() {
 
 #[test]
 fn the_summary_carries_the_validation_warnings() {
-    let mut s = lone_leader(line(), 0.1);
+    let mut s = lone_leader(line_along_x(), 0.1);
     s.robots.push(robot(2, [5.0, 0.0], 0.0, false));
     s.formation.offsets.push([5.0, 0.0]);
     let warnings = s.validate().expect("valid");
@@ -161,7 +153,7 @@ fn the_summary_carries_the_validation_warnings() {
 #[test]
 fn every_controller_kind_runs() {
     for kind in ControllerKind::ALL {
-        let s = lone_leader(line(), 0.1);
+        let s = lone_leader(line_along_x(), 0.1);
         let rec = run(&s, kind, 0, &mut |_, _| true).expect("valid");
         assert_eq!(rec.summary.controller, kind.as_str());
         assert_eq!(rec.states.len(), 5);

@@ -2,8 +2,10 @@
 //! every section, both obstacle shapes, a path reference and a formation change, written back
 //! by `to_toml_string`, must all appear in it.
 
-use mwmr_dmpc::{Obstacle, Scenario};
-use std::path::Path;
+mod common;
+
+use common::{load_scenario, repo_root};
+use mwmr_dmpc::Obstacle;
 
 fn keys(v: &toml::Value, out: &mut Vec<String>) {
     match v {
@@ -20,8 +22,7 @@ fn keys(v: &toml::Value, out: &mut Vec<String>) {
 
 #[test]
 fn every_key_is_documented() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
-    let mut s = Scenario::load(&root.join("scenarios/example3.toml")).expect("example3");
+    let mut s = load_scenario("example3");
     s.obstacles.push(Obstacle::Circle {
         center: [20.0, 20.0],
         radius: 1.0,
@@ -30,7 +31,8 @@ fn every_key_is_documented() {
     let value: toml::Value = toml::from_str(&text).expect("reads back");
     let mut all = Vec::new();
     keys(&value, &mut all);
-    let doc = std::fs::read_to_string(root.join("docs/scenarios.md")).expect("docs/scenarios.md");
+    let doc =
+        std::fs::read_to_string(repo_root().join("docs/scenarios.md")).expect("docs/scenarios.md");
     let missing: Vec<&String> = all
         .iter()
         .filter(|k| {

@@ -1,16 +1,15 @@
 //! No input makes the scenario loader panic: random bytes, and random mutations of the example
 //! files (byte flips, deletions, duplicated lines, numbers replaced by extremes).
 
+mod common;
+
+use common::example_path;
 use mwmr_dmpc::Scenario;
 use proptest::prelude::*;
 
 fn examples() -> Vec<String> {
     (1..=3)
-        .map(|n| {
-            let p = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-                .join(format!("../../scenarios/example{n}.toml"));
-            std::fs::read_to_string(p).expect("example file")
-        })
+        .map(|n| std::fs::read_to_string(example_path(n)).expect("example file"))
         .collect()
 }
 

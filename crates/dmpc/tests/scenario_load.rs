@@ -3,15 +3,11 @@
 
 #![deny(clippy::float_cmp)]
 
-use approx::assert_relative_eq;
-use mwmr_dmpc::{Obstacle, Reference, Scenario, ScenarioError};
-use std::path::PathBuf;
+mod common;
 
-fn example(n: u32) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../scenarios")
-        .join(format!("example{n}.toml"))
-}
+use approx::assert_relative_eq;
+use common::example_path;
+use mwmr_dmpc::{Obstacle, Reference, Scenario, ScenarioError};
 
 fn err(text: &str) -> ScenarioError {
     match Scenario::from_toml_str(text, "bad.toml") {
@@ -46,7 +42,7 @@ heading = 0.0
 #[test]
 fn examples_load_without_warnings() {
     for n in 1..=3 {
-        let s = Scenario::load(&example(n)).unwrap_or_else(|e| panic!("example{n}: {e}"));
+        let s = Scenario::load(&example_path(n)).unwrap_or_else(|e| panic!("example{n}: {e}"));
         let w = s.validate().expect("valid");
         assert!(w.is_empty(), "example{n}: {w:?}");
         assert_eq!(s.name, format!("example{n}"));
@@ -55,7 +51,7 @@ fn examples_load_without_warnings() {
 
 #[test]
 fn example1_is_tables_2_and_3() {
-    let s = Scenario::load(&example(1)).expect("example1");
+    let s = Scenario::load(&example_path(1)).expect("example1");
     assert_eq!(s.robots.len(), 4);
     assert_eq!(s.paper_table, Some(4));
     let r2 = &s.robots[1];
@@ -97,7 +93,7 @@ fn example1_is_tables_2_and_3() {
 
 #[test]
 fn example2_triangle_is_equilateral_of_side_1() {
-    let s = Scenario::load(&example(2)).expect("example2");
+    let s = Scenario::load(&example_path(2)).expect("example2");
     let o = &s.formation.offsets;
     for (a, b) in [(0, 1), (1, 2), (0, 2)] {
         let d = (o[a][0] - o[b][0]).hypot(o[a][1] - o[b][1]);
@@ -115,7 +111,7 @@ fn example2_triangle_is_equilateral_of_side_1() {
 
 #[test]
 fn example3_patterns_and_path_clear_the_obstacles() {
-    let s = Scenario::load(&example(3)).expect("example3");
+    let s = Scenario::load(&example_path(3)).expect("example3");
     assert_eq!(s.robots.len(), 6);
     let tri = &s.formation.offsets;
     let rect = &s.formation.changes[0].offsets;
@@ -181,7 +177,7 @@ fn minimal_scenario_takes_the_papers_defaults() {
 #[test]
 fn to_toml_round_trips() {
     for n in 1..=3 {
-        let s = Scenario::load(&example(n)).expect("example");
+        let s = Scenario::load(&example_path(n)).expect("example");
         let t = s.to_toml_string().expect("toml");
         let back = Scenario::from_toml_str(&t, "round.toml").unwrap_or_else(|e| panic!("{e}\n{t}"));
         assert_eq!(back, s);

@@ -3,39 +3,18 @@
 //! zero torques at the first solve) with `SolveStatus::Fallback`.
 #![deny(clippy::float_cmp)]
 
-use mwmr_dmpc::{
-    AgentMessage, Controller, DmpcSettings, Observation, Obstacle, Plan, Reference, SolveStatus,
-};
-use mwmr_dmpc::{SqpController, SqpSettings};
-use mwmr_model::{Pose, RobotModel, RobotParams, State, WheelSpeeds};
+mod common;
 
-fn model() -> RobotModel {
-    RobotModel::new(RobotParams::default()).expect("paper parameters are valid")
-}
+use common::{lone_leader_observation, model};
+use mwmr_dmpc::{AgentMessage, Controller, DmpcSettings, Obstacle, Plan, Reference, SolveStatus};
+use mwmr_dmpc::{SqpController, SqpSettings};
+use mwmr_model::{Pose, State, WheelSpeeds};
 
 fn reference() -> Reference {
     Reference::Line {
         start: [0.2, 0.1],
         velocity: [1.0, 0.5],
         heading: 0.1,
-    }
-}
-
-fn obs<'a>(
-    step: u64,
-    state: &'a State,
-    reference: &'a Reference,
-    obstacles: &'a [Obstacle],
-) -> Observation<'a> {
-    Observation {
-        id: 1,
-        step,
-        time: 0.025 * step as f64,
-        state,
-        offset: [0.0, 0.0],
-        reference: Some(reference),
-        inbox: &[],
-        obstacles,
     }
 }
 
@@ -49,7 +28,7 @@ fn nan_state_falls_back_to_zero_torques_at_the_first_solve() {
     let state = State::new(Pose::new(f64::NAN, 0.0, 0.0), WheelSpeeds::zeros());
     let r = reference();
     let mut plan = Plan::default();
-    let stats = sqp.solve(&obs(0, &state, &r, &[]), &mut plan);
+    let stats = sqp.solve(&lone_leader_observation(0, &state, &r, &[]), &mut plan);
     assert_eq!(stats.status, SolveStatus::Fallback);
     assert_eq!(plan.controls.len(), 7);
     assert!(
@@ -65,7 +44,7 @@ fn nan_neighbour_message_falls_back_to_the_shifted_previous_solution() {
     let state = State::new(Pose::new(0.0, 0.0, 0.0), WheelSpeeds::repeat(10.0));
     let r = reference();
     let mut plan = Plan::default();
-    let first = sqp.solve(&obs(0, &state, &r, &[]), &mut plan);
+    let first = sqp.solve(&lone_leader_observation(0, &state, &r, &[]), &mut plan);
     assert_ne!(first.status, SolveStatus::Fallback);
     let previous = plan.controls.clone();
     // A neighbour whose assumed trajectory is NaN makes the desired states (31) NaN.
@@ -76,7 +55,7 @@ fn nan_neighbour_message_falls_back_to_the_shifted_previous_solution() {
         controls: vec![[0.0; 4]; 7],
         states: vec![[f64::NAN; 7]; 8],
     };
-    let mut o = obs(1, &state, &r, &[]);
+    let mut o = lone_leader_observation(1, &state, &r, &[]);
     let inbox = [msg];
     o.inbox = &inbox;
     let stats = sqp.solve(&o, &mut plan);
@@ -99,7 +78,7 @@ fn nan_obstacle_does_not_panic() {
         radius: 0.5,
     }];
     let mut plan = Plan::default();
-    let stats = sqp.solve(&obs(0, &state, &r, &bad), &mut plan);
+    let stats = sqp.solve(&lone_leader_observation(0, &state, &r, &bad), &mut plan);
     assert!(stats.cost.is_finite());
 }
 
@@ -114,7 +93,7 @@ fn a_qp_clarabel_does_not_solve_leads_to_the_fallback() {
     let state = State::new(Pose::new(0.0, 0.0, 0.0), WheelSpeeds::repeat(10.0));
     let r = reference();
     let mut plan = Plan::default();
-    let stats = sqp.solve(&obs(0, &state, &r, &[]), &mut plan);
+    let stats = sqp.solve(&lone_leader_observation(0, &state, &r, &[]), &mut plan);
     assert_eq!(stats.status, SolveStatus::Fallback);
     assert!(
         plan.controls
@@ -135,7 +114,7 @@ fn infinite_weights_do_not_panic() {
     let state = State::new(Pose::new(0.0, 0.0, 0.0), WheelSpeeds::repeat(10.0));
     let r = reference();
     let mut plan = Plan::default();
-    let stats = sqp.solve(&obs(0, &state, &r, &[]), &mut plan);
+    let stats = sqp.solve(&lone_leader_observation(0, &state, &r, &[]), &mut plan);
     assert_eq!(stats.status, SolveStatus::Fallback);
 }
 
@@ -153,7 +132,7 @@ fn solves_are_deterministic_in_seed_id_and_step() {
         )
         .expect("valid");
         let mut plan = Plan::default();
-        sqp.solve(&obs(0, &state, &r, &[]), &mut plan);
+        sqp.solve(&lone_leader_observation(0, &state, &r, &[]), &mut plan);
         plan
     };
     assert_eq!(run(5), run(5));

@@ -3,18 +3,17 @@
 //! with a wheel held by stiction.
 #![deny(clippy::float_cmp)]
 
+mod common;
+
+use common::model;
 use mwmr_dmpc::controllers::sqp::Linearization;
-use mwmr_model::{Integrator, Pose, RobotModel, RobotParams, State, Torque, WheelSpeeds};
+use mwmr_model::{Integrator, Pose, State, Torque, WheelSpeeds};
 
 /// Central-difference step: large against round-off of the ~1e0 state, small against curvature.
 const H: f64 = 1e-6;
 /// Relative tolerance on each entry, relative to the largest entry of its column (plus 1e-9):
 /// central differences are O(h²) ≈ 1e-12 accurate, round-off O(ε/h) ≈ 1e-10.
 const REL: f64 = 1e-6;
-
-fn model() -> RobotModel {
-    RobotModel::new(RobotParams::default()).expect("paper parameters are valid")
-}
 
 fn check(state: State, torque: Torque, integrator: Integrator) {
     let m = model();

@@ -5,25 +5,24 @@
 //! (26), is tiny against the gradient at the start.
 #![deny(clippy::float_cmp)]
 
-use mwmr_dmpc::{Controller, DmpcSettings, Observation, Plan, Problem, Reference, SolveStatus};
+mod common;
+
+use common::{example1, lone_leader_observation};
+use mwmr_dmpc::{Controller, DmpcSettings, Plan, Problem, Reference, SolveStatus};
 use mwmr_dmpc::{SqpController, SqpSettings};
 use mwmr_model::nalgebra::Vector3;
-use mwmr_model::{Pose, RobotModel, RobotParams, State};
+use mwmr_model::{Pose, RobotModel, State};
 use mwmr_pso::{Pso, PsoOptions};
 
+/// A leader near Example 1's line (54), moving with it.
 fn setup() -> (RobotModel, DmpcSettings, State, Reference) {
-    let model = RobotModel::new(RobotParams::default()).expect("paper parameters are valid");
+    let model = common::model();
     let dmpc = DmpcSettings::default();
     // Moving at the reference velocity (1, 1) m/s, 8 cm and 0.05 rad off the reference: every
     // wheel turns fast, so no wheel crosses zero and the problem is smooth.
     let pose = Pose::new(2.05, 1.94, std::f64::consts::FRAC_PI_4 + 0.05);
     let w = model.wheel_speeds_for_world_velocity(pose.z, &Vector3::new(1.0, 1.0, 0.0));
-    let reference = Reference::Line {
-        start: [2.0, 2.0],
-        velocity: [1.0, 1.0],
-        heading: std::f64::consts::FRAC_PI_4,
-    };
-    (model, dmpc, State::new(pose, w), reference)
+    (model, dmpc, State::new(pose, w), example1::reference())
 }
 
 fn gradient(problem: &Problem, u: &[f64]) -> Vec<f64> {
@@ -52,16 +51,7 @@ fn projected_gradient(u: &[f64], g: &[f64], lo: f64, hi: f64) -> f64 {
 #[test]
 fn sqp_beats_paper_pso_and_is_first_order_optimal() {
     let (model, dmpc, state, reference) = setup();
-    let obs = Observation {
-        id: 1,
-        step: 0,
-        time: 0.0,
-        state: &state,
-        offset: [0.0, 0.0],
-        reference: Some(&reference),
-        inbox: &[],
-        obstacles: &[],
-    };
+    let obs = lone_leader_observation(0, &state, &reference, &[]);
     let mut problem = Problem::new(model.clone(), &dmpc).expect("valid");
     problem.update(&obs);
     let (lo, hi) = (model.params().torque_min, model.params().torque_max);
@@ -141,16 +131,7 @@ fn penalty_curvature_changes_the_path_not_the_optimum() {
         center: [2.35, 2.05],
         radius: 0.1,
     }];
-    let obs = Observation {
-        id: 1,
-        step: 0,
-        time: 0.0,
-        state: &state,
-        offset: [0.0, 0.0],
-        reference: Some(&reference),
-        inbox: &[],
-        obstacles: &obstacles,
-    };
+    let obs = lone_leader_observation(0, &state, &reference, &obstacles);
     let mut problem = Problem::new(model.clone(), &dmpc).expect("valid");
     problem.update(&obs);
     let dim = problem.dim();

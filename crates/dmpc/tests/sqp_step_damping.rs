@@ -6,16 +6,15 @@
 //! the same cost.
 #![deny(clippy::float_cmp)]
 
-#[path = "../benches/support/gap_problems.rs"]
-mod gap_problems;
+mod common;
 
+use common::gap_problems;
 use mwmr_dmpc::{DmpcSettings, Problem, SolveStatus};
 use mwmr_dmpc::{SqpController, SqpSettings};
-use mwmr_model::{RobotModel, RobotParams};
 
 #[test]
 fn damping_shortens_the_oscillating_tail_at_the_same_cost() {
-    let model = RobotModel::new(RobotParams::default()).expect("paper parameters are valid");
+    let model = common::model();
     let dmpc = DmpcSettings::default();
     let cases = gap_problems::cases(&model, dmpc.horizon, 20, 2024);
     let (mut damped_total, mut plain_total) = (0, 0);

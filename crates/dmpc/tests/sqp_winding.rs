@@ -9,14 +9,9 @@
 
 mod common;
 
-use common::{exact_plant, robot};
+use common::{lone_leader, model};
 use mwmr_dmpc::reference::Reference;
-use mwmr_dmpc::{ControllerKind, Formation, Obstacle, Scenario};
-use mwmr_model::{RobotModel, RobotParams};
-
-fn model() -> RobotModel {
-    RobotModel::new(RobotParams::default()).expect("paper parameters are valid")
-}
+use mwmr_dmpc::{ControllerKind, Obstacle, Scenario};
 
 /// A disc whose surface the reference line `y = 0` passes at 0.25 m, inside `R_obs` = 0.3 m.
 fn obstacle() -> Obstacle {
@@ -36,19 +31,10 @@ fn line() -> Reference {
 
 #[test]
 fn sqp_passes_an_obstacle_beside_its_line_without_spinning() {
-    let p = line().pose(0.0);
     let scenario = Scenario {
         name: "sqp-winding".into(),
-        duration: 4.0,
-        robots: vec![robot(1, [p.x, p.y], p.z, true)],
-        formation: Formation {
-            offsets: vec![[0.0, 0.0]],
-            changes: vec![],
-        },
-        reference: Some(line()),
         obstacles: vec![obstacle()],
-        plant: exact_plant(),
-        ..Scenario::default()
+        ..lone_leader(line(), 4.0)
     };
     let record = mwmr_dmpc::run(&scenario, ControllerKind::Sqp, 2, &mut |_, _| true).expect("runs");
     let model = model();

@@ -1,27 +1,19 @@
 //! Dynamics (9)–(15): the mass matrix from the kinetic energy and as printed, the identity with
 //! (15), energy decay, the torque patterns and rotation equivariance.
 
+mod common;
+
 use approx::{assert_abs_diff_eq, assert_relative_eq};
+use common::{model, plant_settings};
 use mwmr_model::nalgebra::{Matrix3, Matrix4, Vector3, Vector4};
 use mwmr_model::{
     Integrator, Plant, PlantSettings, Pose, RobotModel, RobotParams, State, Torque,
-    UncertaintyMode, UncertaintySettings, WheelSpeeds, rotation, rotation_derivative,
+    UncertaintyMode, WheelSpeeds, rotation, rotation_derivative,
 };
 use proptest::prelude::*;
 
-fn model() -> RobotModel {
-    RobotModel::new(RobotParams::default()).unwrap()
-}
-
 fn nominal_plant(model: RobotModel) -> Plant {
-    let settings = PlantSettings {
-        uncertainty: UncertaintySettings {
-            mode: UncertaintyMode::None,
-            ..UncertaintySettings::default()
-        },
-        ..PlantSettings::default()
-    };
-    Plant::new(model, &settings, 0).unwrap()
+    Plant::new(model, &plant_settings(UncertaintyMode::None), 0).unwrap()
 }
 
 #[test]

@@ -1,25 +1,16 @@
 //! Static friction: stiction at rest under sub-friction torques, breakaway above, and no chatter
 //! through zero, in the prediction model and in the plant.
 
+mod common;
+
 use approx::assert_relative_eq;
-use mwmr_model::{
-    Integrator, Plant, PlantSettings, Pose, RobotModel, RobotParams, State, Torque,
-    UncertaintyMode, UncertaintySettings, WheelSpeeds,
-};
+use common::{model, plant_settings};
+use mwmr_model::{Integrator, Plant, Pose, State, Torque, UncertaintyMode, WheelSpeeds};
 
-fn model() -> RobotModel {
-    RobotModel::new(RobotParams::default()).unwrap()
-}
-
+/// The plant with uncertainty `mode` and no disturbance.
 fn plant(mode: UncertaintyMode) -> Plant {
-    let settings = PlantSettings {
-        uncertainty: UncertaintySettings {
-            mode,
-            disturbance_bound: 0.0,
-            ..UncertaintySettings::default()
-        },
-        ..PlantSettings::default()
-    };
+    let mut settings = plant_settings(mode);
+    settings.uncertainty.disturbance_bound = 0.0;
     Plant::new(model(), &settings, 11).unwrap()
 }
 

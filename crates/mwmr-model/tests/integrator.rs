@@ -1,19 +1,19 @@
 //! Integrators: the order of the plant's RK4, the one-step lag of explicit Euler, the
 //! prediction error of both Euler variants against the plant, saturation.
 
+mod common;
+
 use approx::assert_relative_eq;
+use common::{model, plant_settings};
 use mwmr_model::{
     Integrator, Plant, PlantSettings, Pose, RobotModel, RobotParams, State, Torque,
-    UncertaintyMode, UncertaintySettings, WheelSpeeds,
+    UncertaintyMode, WheelSpeeds,
 };
 
 fn nominal(params: RobotParams, substeps: usize) -> Plant {
     let settings = PlantSettings {
         substeps,
-        uncertainty: UncertaintySettings {
-            mode: UncertaintyMode::None,
-            ..UncertaintySettings::default()
-        },
+        ..plant_settings(UncertaintyMode::None)
     };
     Plant::new(RobotModel::new(params).unwrap(), &settings, 0).unwrap()
 }
@@ -58,7 +58,7 @@ fn rk4_error_falls_sixteen_fold_when_the_substep_halves() {
     let ratio = rk4_error_ratio(frictionless, s0, u);
     assert!((12.0..20.0).contains(&ratio), "ratio {ratio}");
     // friction on, wheels away from zero all along: a torque that accelerates every wheel
-    let m = RobotModel::new(RobotParams::default()).unwrap();
+    let m = model();
     let u = m.mass_matrix() * WheelSpeeds::new(300.0, 500.0, 200.0, 450.0);
     assert!(u.amax() < 5.0);
     let ratio = rk4_error_ratio(RobotParams::default(), s0, u);
@@ -67,7 +67,7 @@ fn rk4_error_falls_sixteen_fold_when_the_substep_halves() {
 
 #[test]
 fn explicit_euler_delays_the_torque_by_one_step() {
-    let m = RobotModel::new(RobotParams::default()).unwrap();
+    let m = model();
     let s0 = State::new(Pose::new(0.5, 0.5, 0.0), WheelSpeeds::zeros());
     let u = Torque::repeat(2.0);
     let e1 = m.predict(&s0, &u, Integrator::ExplicitEuler);
@@ -93,7 +93,7 @@ fn explicit_euler_delays_the_torque_by_one_step() {
 /// Largest pose error over a 7-step horizon (N_p of §4) of the prediction model against the
 /// nominal RK4 plant, for a sequence of torques of the size the controller uses.
 fn horizon_error(integrator: Integrator) -> f64 {
-    let m = RobotModel::new(RobotParams::default()).unwrap();
+    let m = model();
     let plant = nominal(RobotParams::default(), 10);
     let torques = [
         Torque::new(2.0, -1.0, 0.5, 1.0),
@@ -131,7 +131,7 @@ fn semi_implicit_euler_predicts_the_plant_better_than_explicit_euler() {
 
 #[test]
 fn torques_saturate_to_the_motor_limits() {
-    let m = RobotModel::new(RobotParams::default()).unwrap();
+    let m = model();
     let u = m.saturate(&Torque::new(7.0, -9.0, 4.0, -5.0));
     assert_eq!(u, Torque::new(5.0, -5.0, 4.0, -5.0));
     let s0 = State::default();

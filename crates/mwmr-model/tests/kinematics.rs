@@ -1,12 +1,11 @@
 //! Kinematics (1)–(8): the pseudo-inverse, the printed (7), the motion patterns of the wheels.
 
-use approx::assert_relative_eq;
-use mwmr_model::nalgebra::{Matrix3, Matrix3x4, Vector3, Vector4};
-use mwmr_model::{RobotModel, RobotParams, rotation};
+mod common;
 
-fn model() -> RobotModel {
-    RobotModel::new(RobotParams::default()).unwrap()
-}
+use approx::assert_relative_eq;
+use common::model;
+use mwmr_model::nalgebra::{Matrix3, Matrix3x4, Vector3, Vector4};
+use mwmr_model::{RobotParams, rotation};
 
 #[test]
 fn pinv_is_the_moore_penrose_inverse_of_j() {

@@ -1,5 +1,7 @@
 //! Constructors reject invalid values, naming the field; settings files name only what differs.
 
+mod common;
+
 use mwmr_model::{
     ModelError, Plant, PlantSettings, RobotModel, RobotParams, UncertaintyMode, UncertaintySettings,
 };
@@ -99,7 +101,7 @@ fn every_plant_setting_rejects_bad_values_by_name() {
             0.05,
         ),
     ];
-    let model = RobotModel::new(RobotParams::default()).unwrap();
+    let model = common::model();
     for (field, set, bad) in fields {
         for v in [bad, f64::NAN, f64::INFINITY] {
             let mut s = PlantSettings::default();

@@ -1,24 +1,12 @@
 //! The uncertain plant: seeded draws, bounds, symmetry and definiteness, the disturbance bound.
 
+mod common;
+
+use common::{model, plant_settings};
 use mwmr_model::nalgebra::Matrix4;
 use mwmr_model::{
-    Plant, PlantSettings, RobotModel, RobotParams, State, Torque, UncertaintyMode,
-    UncertaintySettings, WheelSpeeds,
+    Plant, PlantSettings, State, Torque, UncertaintyMode, UncertaintySettings, WheelSpeeds,
 };
-
-fn model() -> RobotModel {
-    RobotModel::new(RobotParams::default()).unwrap()
-}
-
-fn settings(mode: UncertaintyMode) -> PlantSettings {
-    PlantSettings {
-        uncertainty: UncertaintySettings {
-            mode,
-            ..UncertaintySettings::default()
-        },
-        ..PlantSettings::default()
-    }
-}
 
 #[test]
 fn a_seed_fixes_the_draw() {
@@ -55,7 +43,7 @@ fn every_relative_draw_lies_within_its_bounds() {
     let m = model();
     let u = UncertaintySettings::default();
     for seed in 0..300 {
-        let p = Plant::new(m.clone(), &settings(UncertaintyMode::Relative), seed).unwrap();
+        let p = Plant::new(m.clone(), &plant_settings(UncertaintyMode::Relative), seed).unwrap();
         let jp = m.jacobian_pinv();
         for (d, x) in p.delta_kinematics().iter().zip(jp.iter()) {
             assert!(d.abs() < u.kinematic_bound * x.abs(), "ΔJ {d} vs {x}");
@@ -91,7 +79,7 @@ fn every_absolute_draw_lies_within_its_bounds_and_keeps_the_mass_definite() {
     let m = model();
     let u = UncertaintySettings::default();
     for seed in 0..100 {
-        let p = Plant::new(m.clone(), &settings(UncertaintyMode::Absolute), seed).unwrap();
+        let p = Plant::new(m.clone(), &plant_settings(UncertaintyMode::Absolute), seed).unwrap();
         assert!(p.delta_kinematics().amax() < u.kinematic_bound);
         assert!(p.delta_mass().amax() < u.mass_bound);
         assert!(p.delta_viscous().amax() < u.viscous_bound);
@@ -111,7 +99,7 @@ fn the_disturbance_varies_in_time() {
 
 #[test]
 fn mode_none_is_the_nominal_model() {
-    let p = Plant::new(model(), &settings(UncertaintyMode::None), 5).unwrap();
+    let p = Plant::new(model(), &plant_settings(UncertaintyMode::None), 5).unwrap();
     assert_eq!(p.delta_mass(), &Matrix4::zeros());
     // exact zeros are the contract here
     assert!(p.delta_kinematics().iter().all(|&d| d == 0.0));
@@ -122,7 +110,7 @@ fn mode_none_is_the_nominal_model() {
     let u = Torque::new(0.4, 0.3, 0.2, 0.1);
     let fine = PlantSettings {
         substeps: 1000,
-        ..settings(UncertaintyMode::None)
+        ..plant_settings(UncertaintyMode::None)
     };
     let q = Plant::new(model(), &fine, 5).unwrap();
     let (a, b) = (p.step(&s0, &u, 0.0), q.step(&s0, &u, 0.0));

@@ -1,18 +1,60 @@
-//! Measurements behind the choices in `docs/paper-map.md` (run with `--ignored --nocapture`).
-mod common;
-use common::*;
-use mwmr_dmpc::reference::Reference;
-use mwmr_dmpc::{ControllerKind, run};
+//! Measurements behind the choices in `docs/paper-map.md`: the compensator gains, the DMPC
+//! choices (terminal weight, warm start, reference preview) on one leader, and Example 1's
+//! formation wobble with the paper's leader gain `d_i = 1`. They print tables, not verdicts: the
+//! behaviour they rely on (messages are read at the step they start) is `tests/information.rs`'s.
+//!
+//! `cargo run --release -p mwmr-dmpc --example tuning -- <which>...`
+//!
+//! Each `<which>` runs every measurement whose name contains it (`wobble_` runs all the wobble
+//! ones; `all` runs every one); without one it lists them. Runs are deterministic. Environment:
+//! `COMP` (set: `diag_line` with the compensator on), `SEEDS=<n>` (seeds 1..=n), `EXAMPLES`,
+//! `KINDS`, `GAINS` (comma-separated lists), `ONLY` (a part of a `wobble_variants` label).
 
-#[test]
-#[ignore = "measurement, prints figures"]
+#[path = "../tests/common/mod.rs"]
+mod common;
+
+use common::{diagonal_line, exact_plant, load_scenario, lone_leader, position_rms_after};
+use mwmr_dmpc::{
+    Controller, ControllerKind, Observation, Plan, PsoDmpc, Reference, Scenario, SolveStats, run,
+};
+use mwmr_model::RobotModel;
+use std::process::ExitCode;
+use std::sync::{Arc, Mutex};
+
+/// Every measurement by name, in the order `all` runs them.
+const MEASUREMENTS: &[(&str, fn())] = &[
+    ("diag_line", diag_line),
+    ("compensator_gains", compensator_gains),
+    ("dmpc_choices", dmpc_choices),
+    ("wobble_perfect_information", wobble_perfect_information),
+    ("wobble_message_accuracy", wobble_message_accuracy),
+    ("wobble_variants", wobble_variants),
+    ("wobble_modes", wobble_modes),
+    ("wobble_leader_gain", wobble_leader_gain),
+];
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let chosen: Vec<&(&str, fn())> = MEASUREMENTS
+        .iter()
+        .filter(|(name, _)| args.iter().any(|a| a == "all" || name.contains(a.as_str())))
+        .collect();
+    if chosen.is_empty() {
+        eprintln!("usage: tuning <which>... (a part of a name, or all); measurements:");
+        for (name, _) in MEASUREMENTS {
+            eprintln!("  {name}");
+        }
+        return ExitCode::from(2);
+    }
+    for (name, measure) in chosen {
+        println!("## {name}");
+        measure();
+    }
+    ExitCode::SUCCESS
+}
+
 fn diag_line() {
-    let r = Reference::Line {
-        start: [0.0, 0.0],
-        velocity: [0.3, 0.4],
-        heading: std::f64::consts::FRAC_PI_4,
-    };
-    let mut s = lone_leader(r, 4.0);
+    let mut s = lone_leader(diagonal_line(), 4.0);
     s.compensator.enabled = std::env::var("COMP").is_ok();
     let rec = run(&s, ControllerKind::Pso, 3, &mut |_, _| true).unwrap();
     for k in (0..rec.time.len()).step_by(10) {
@@ -30,19 +72,14 @@ fn diag_line() {
     println!("{:?}", rec.summary);
 }
 
-fn line_uncertain(seed: u64) -> mwmr_dmpc::Scenario {
-    let r = Reference::Line {
-        start: [0.0, 0.0],
-        velocity: [0.3, 0.4],
-        heading: std::f64::consts::FRAC_PI_4,
-    };
-    let mut s = lone_leader(r, 4.0);
+fn line_uncertain(seed: u64) -> Scenario {
+    let mut s = lone_leader(diagonal_line(), 4.0);
     s.plant = mwmr_model::PlantSettings::default();
     s.seed = seed;
     s
 }
 
-fn mean_rms(f: &dyn Fn(&mut mwmr_dmpc::Scenario), seeds: &[u64]) -> (f64, f64) {
+fn mean_rms(f: &dyn Fn(&mut Scenario), seeds: &[u64]) -> (f64, f64) {
     let mut pos = 0.0;
     let mut th = 0.0;
     for &seed in seeds {
@@ -55,8 +92,6 @@ fn mean_rms(f: &dyn Fn(&mut mwmr_dmpc::Scenario), seeds: &[u64]) -> (f64, f64) {
     (pos / seeds.len() as f64, th / seeds.len() as f64)
 }
 
-#[test]
-#[ignore = "measurement, prints figures"]
 fn compensator_gains() {
     use mwmr_dmpc::CompensatorRate::*;
     let seeds = [1, 2, 3, 4, 5, 6];
@@ -79,8 +114,6 @@ fn compensator_gains() {
     }
 }
 
-#[test]
-#[ignore = "measurement, prints figures"]
 fn dmpc_choices() {
     let seeds = [1, 2, 3, 4, 5, 6];
     for comp in [false, true] {
@@ -117,21 +150,8 @@ fn dmpc_choices() {
     }
 }
 
-// ---------------------------------------------------------------------------------------------
 // Example 1's formation wobble with the paper's leader gain d_i = 1: diagnosis and the leader
-// gain (docs/paper-map.md, "Leader gain d_i in (31)"). Run with
-// `cargo test --release -p mwmr-dmpc --test tuning wobble_ -- --ignored --nocapture`.
-
-use mwmr_dmpc::{Controller, Observation, Plan, PsoDmpc, Scenario, SolveStats};
-use mwmr_model::RobotModel;
-use std::sync::{Arc, Mutex};
-
-fn example(name: &str) -> Scenario {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../scenarios")
-        .join(format!("{name}.toml"));
-    Scenario::load(&path).expect("the example scenarios load")
-}
+// gain (docs/paper-map.md, "Leader gain d_i in (31)").
 
 /// PSO-DMPC that is handed the reference and no messages: every robot tracks `x_r + h_i` itself
 /// (perfect information, no consensus, no collision terms).
@@ -176,10 +196,6 @@ impl Controller for Logger {
     }
 }
 
-fn model() -> RobotModel {
-    RobotModel::new(mwmr_model::RobotParams::default()).expect("paper parameters are valid")
-}
-
 fn pso(s: &Scenario, id: u32, model: RobotModel, seed: u64) -> PsoDmpc {
     PsoDmpc::new(id, model, &s.dmpc, &s.pso, seed).expect("valid settings")
 }
@@ -190,7 +206,7 @@ fn print_summary(label: &str, rec: &mwmr_dmpc::RunRecord) {
         .states
         .iter()
         .flatten()
-        .map(|x| model().body_velocity(&x.wheel_speeds).z.abs())
+        .map(|x| common::model().body_velocity(&x.wheel_speeds).z.abs())
         .fold(0.0, f64::max);
     println!(
         "{label:<40} rms x {:.3} y {:.3} θ {:.3}  pos-after-1s {:.3}  e_h mean {:.4}  max|ω| {:.1}",
@@ -203,10 +219,8 @@ fn print_summary(label: &str, rec: &mwmr_dmpc::RunRecord) {
     );
 }
 
-#[test]
-#[ignore = "measurement, prints figures"]
 fn wobble_perfect_information() {
-    let mut s = example("example1");
+    let mut s = load_scenario("example1");
     let rec = run(&s, ControllerKind::Pso, 1, &mut |_, _| true).unwrap();
     print_summary("example1 default", &rec);
     s.dmpc.leader_gain = 1.0;
@@ -238,10 +252,8 @@ fn wobble_perfect_information() {
     print_summary("example1 leader alone, offset 0", &rec);
 }
 
-#[test]
-#[ignore = "measurement, prints figures"]
 fn wobble_message_accuracy() {
-    let mut s = example("example1");
+    let mut s = load_scenario("example1");
     s.dmpc.leader_gain = 1.0;
     let log = Arc::new(Mutex::new(Vec::new()));
     let make = |_: usize, spec: &mwmr_dmpc::RobotSpec, model: RobotModel| {
@@ -292,7 +304,7 @@ fn mean_example(
 ) -> [f64; 5] {
     let mut acc = [0.0; 5];
     for &seed in seeds {
-        let mut s = example(name);
+        let mut s = load_scenario(name);
         f(&mut s);
         let rec = run(&s, kind, seed, &mut |_, _| true).unwrap();
         let r = rec.summary.rms;
@@ -300,7 +312,7 @@ fn mean_example(
             .states
             .iter()
             .flatten()
-            .map(|x| model().body_velocity(&x.wheel_speeds).z.abs())
+            .map(|x| common::model().body_velocity(&x.wheel_speeds).z.abs())
             .fold(0.0, f64::max);
         for (a, v) in acc
             .iter_mut()
@@ -319,8 +331,6 @@ fn print_row(label: &str, a: [f64; 5]) {
     );
 }
 
-#[test]
-#[ignore = "measurement, prints figures"]
 fn wobble_variants() {
     let seeds: Vec<u64> = std::env::var("SEEDS")
         .ok()
@@ -398,7 +408,7 @@ fn wobble_variants() {
 /// Example 1 started exactly in formation on the reference with its velocity, exact plant, no
 /// obstacles, compensator off: any wobble is made by the consensus loop itself.
 fn clean_start() -> Scenario {
-    let mut s = example("example1");
+    let mut s = load_scenario("example1");
     s.obstacles.clear();
     s.plant = exact_plant();
     s.compensator.enabled = false;
@@ -448,16 +458,14 @@ fn modes(rec: &mwmr_dmpc::RunRecord, from: f64) -> [f64; 4] {
     acc.map(|a| (a / n).sqrt())
 }
 
-#[test]
-#[ignore = "measurement, prints figures"]
 fn wobble_modes() {
     let literal = |mut s: Scenario| {
         s.dmpc.leader_gain = 1.0;
         s
     };
     let cases: Vec<(&str, Scenario)> = vec![
-        ("example1 d_i = 1", literal(example("example1"))),
-        ("example1 default", example("example1")),
+        ("example1 d_i = 1", literal(load_scenario("example1"))),
+        ("example1 default", load_scenario("example1")),
         ("clean start d_i = 1", literal(clean_start())),
         ("clean start, leader gain 10", {
             let mut s = clean_start();
@@ -517,8 +525,6 @@ fn wobble_modes() {
     }
 }
 
-#[test]
-#[ignore = "measurement, prints figures"]
 fn wobble_leader_gain() {
     let seeds: Vec<u64> = std::env::var("SEEDS")
         .ok()

@@ -1,6 +1,7 @@
 //! Recorded single-step problems in Example 1-like situations (paper §4.1: square formation of
 //! side 1 m moving along `x_r = (2 + t, 2 + t)`, heading π/4, obstacles at (5.5, 3.5) and
-//! (8, 10) of radius 1), shared by the `sqp_step` bench and the `optimality_gap` example.
+//! (8, 10) of radius 1), shared by the `sqp_step` bench, the `optimality_gap` example and the
+//! `sqp_step_damping` test.
 //!
 //! Each problem is one robot's view at one step: its measured state (near its formation slot,
 //! moving with the formation), the neighbours' messages (assumed trajectories at the formation
@@ -8,16 +9,12 @@
 //! A third of them put the robot within reach of obstacle 1, and some put a neighbour inside
 //! `R_coll`, so the piecewise-linear penalties (32)–(33) are active.
 
-#![allow(dead_code)]
-
+pub use super::example1::{OFFSETS, obstacles, reference};
 use mwmr_dmpc::{AgentMessage, Obstacle, Reference};
 use mwmr_model::{Pose, RobotModel, State};
 use rand::{Rng, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use std::f64::consts::FRAC_PI_4;
-
-/// The square formation offsets of Example 1 (side 1 m), leader first.
-pub const OFFSETS: [[f64; 2]; 4] = [[0.5, 0.5], [-0.5, 0.5], [0.5, -0.5], [-0.5, -0.5]];
 
 /// One recorded agent-step.
 #[derive(Clone, Debug)]
@@ -56,29 +53,6 @@ impl Case {
             obstacles: &self.obstacles,
         }
     }
-}
-
-/// Example 1's reference (54).
-pub fn reference() -> Reference {
-    Reference::Line {
-        start: [2.0, 2.0],
-        velocity: [1.0, 1.0],
-        heading: FRAC_PI_4,
-    }
-}
-
-/// Example 1's obstacles (Table 3).
-pub fn obstacles() -> Vec<Obstacle> {
-    vec![
-        Obstacle::Circle {
-            center: [5.5, 3.5],
-            radius: 1.0,
-        },
-        Obstacle::Circle {
-            center: [8.0, 10.0],
-            radius: 1.0,
-        },
-    ]
 }
 
 fn uniform(rng: &mut Xoshiro256PlusPlus, lo: f64, hi: f64) -> f64 {
