@@ -42,7 +42,8 @@ pub use obstacle::Obstacle;
 pub use problem::Problem;
 pub use reference::{PathSegment, Reference};
 pub use settings::{
-    CompensatorRate, CompensatorSettings, ControllerKind, DmpcSettings, PidSettings, SqpSettings,
+    CompensatorRate, CompensatorSettings, ControllerKind, DmpcSettings, NeighbourHeading,
+    PidSettings, SqpSettings,
 };
 pub use sim::{
     ConsensusStats, Rms, RobotSpec, RunRecord, Scenario, ScenarioError, SimError, Summary,

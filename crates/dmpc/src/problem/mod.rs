@@ -34,7 +34,7 @@ mod reach;
 use crate::controller::Observation;
 use crate::error::DmpcError;
 use crate::obstacle::Obstacle;
-use crate::settings::DmpcSettings;
+use crate::settings::{DmpcSettings, NeighbourHeading};
 use mwmr_model::{Integrator, Pose, RobotModel, State, Torque, pose_error, wrap_angle};
 use nalgebra::{Vector2, Vector3, Vector4};
 use reach::{REACH_MARGIN, Reach};
@@ -96,6 +96,7 @@ pub struct Problem {
     terminal_weight: f64,
     reference_preview: bool,
     leader_gain: f64,
+    neighbour_heading: NeighbourHeading,
     x0: State,
     /// `x^d(k+s+1)`, `s = 0..N_p`.
     desired: Vec<Pose>,
@@ -166,6 +167,7 @@ impl Problem {
             terminal_weight: settings.terminal_weight,
             reference_preview: settings.reference_preview,
             leader_gain: settings.leader_gain,
+            neighbour_heading: settings.neighbour_heading,
             x0: State::default(),
             desired: vec![Pose::zeros(); n],
             neighbour_positions: Vec::with_capacity(8 * n),
@@ -265,7 +267,14 @@ impl Problem {
                 self.neighbour_positions.push(Vector2::new(x[0], x[1]));
                 let h_j = Vector2::new(msg.offset[0], msg.offset[1]);
                 let p = Vector2::new(x[0], x[1]) + h_i - h_j;
-                sum += Vector3::new(p.x, p.y, wrap_angle(x[2] - theta_i));
+                let theta_j = match self.neighbour_heading {
+                    NeighbourHeading::Trajectory => x[2],
+                    NeighbourHeading::Hold => {
+                        let first = message_index(msg.step, obs.step, 1, msg.states.len());
+                        msg.states.get(first).map_or(x[2], |f| f[2])
+                    }
+                };
+                sum += Vector3::new(p.x, p.y, wrap_angle(theta_j - theta_i));
                 count += 1.0;
             }
             if let Some(reference) = obs.reference {

@@ -321,3 +321,50 @@ fn penalties_are_linear_inside_the_radius() {
         epsilon = 1e-3
     );
 }
+
+/// The heading spin of large formations (a 4 × 4 grid's headings turned full circles under
+/// PSO-DMPC): with the paper's `"trajectory"`, a neighbour's *planned* rotation becomes this
+/// robot's target over the horizon, its plan copies it and sends it back, and the formation's
+/// common rotation sustains itself; `"hold"` takes the neighbour's heading at `k+1` only.
+#[test]
+fn heading_spin_neighbour_planned_rotation_is_not_a_target_with_hold() {
+    let msg = AgentMessage {
+        sender: 2,
+        step: 0,
+        offset: [1.0, 0.0],
+        controls: vec![[0.0; 4]; 7],
+        // rotating at 0.1 rad per step in the neighbour's plan
+        states: (0..8)
+            .map(|s| [1.0, 0.0, 0.1 * s as f64, 0.0, 0.0, 0.0, 0.0])
+            .collect(),
+    };
+    let state = State::default();
+    let obs = Observation {
+        id: 1,
+        step: 0,
+        time: 0.0,
+        state: &state,
+        offset: [0.0, 0.0],
+        reference: None,
+        inbox: std::slice::from_ref(&msg),
+        obstacles: &[],
+    };
+    let model = RobotModel::new(RobotParams::default()).expect("valid");
+    for (mode, slope) in [
+        (NeighbourHeading::Trajectory, 0.1),
+        (NeighbourHeading::Hold, 0.0),
+    ] {
+        let settings = DmpcSettings {
+            neighbour_heading: mode,
+            ..DmpcSettings::default()
+        };
+        let mut p = Problem::new(model.clone(), &settings).expect("valid");
+        p.update(&obs);
+        for s in 0..7 {
+            let expect_theta = 0.1 + slope * s as f64;
+            assert_relative_eq!(p.desired()[s].z, expect_theta, epsilon = 1e-12);
+            // positions still follow the neighbour's trajectory (here: at rest)
+            assert_relative_eq!(p.desired()[s].x, 0.0, epsilon = 1e-12);
+        }
+    }
+}

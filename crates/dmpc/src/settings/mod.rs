@@ -106,6 +106,22 @@ pub struct DmpcSettings {
     /// Margin (m) added to `R_coll` and `R_obs` where the penalties (32)–(33) start; not in the
     /// paper, default 0.05, `0` is the paper's (docs/paper-map.md, "Safety margin").
     pub safety_margin: f64,
+    /// How a neighbour's assumed heading enters the desired state (31): `"hold"` (default) its
+    /// `θ̂_j(k+1)` over the horizon, `"trajectory"` the paper's `θ̂_j(k+s+1)`
+    /// (docs/paper-map.md, "Neighbour heading").
+    pub neighbour_heading: NeighbourHeading,
+}
+
+/// How a neighbour's assumed heading enters the desired state (31)
+/// ([`DmpcSettings::neighbour_heading`]); positions always follow `p̂_j(k+s+1)`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NeighbourHeading {
+    /// `θ̂_j(k+1|k)` held over the horizon: a neighbour's planned rotation is not a target.
+    #[default]
+    Hold,
+    /// `θ̂_j(k+s+1|k)` at every predicted step, as the paper prints (31).
+    Trajectory,
 }
 
 impl Default for DmpcSettings {
@@ -125,6 +141,7 @@ impl Default for DmpcSettings {
             reference_preview: true,
             leader_gain: 10.0,
             safety_margin: 0.05,
+            neighbour_heading: NeighbourHeading::Hold,
         }
     }
 }
