@@ -17,7 +17,7 @@ pub enum Shape {
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
-pub enum Path {
+pub enum RefKind {
     Line,
     Circle,
     Path,
@@ -42,7 +42,7 @@ pub struct GenerateArgs {
     spacing: f64,
     /// Reference trajectory of the formation centre, starting at the origin.
     #[arg(long, value_enum, default_value = "line")]
-    reference: Path,
+    reference: RefKind,
     /// Reference speed (m/s).
     #[arg(long, default_value_t = 0.5)]
     speed: f64,
@@ -100,9 +100,9 @@ impl GenerateArgs {
             robots: self.robots,
             spacing: self.spacing,
             reference: match self.reference {
-                Path::Line => ReferenceKind::Line,
-                Path::Circle => ReferenceKind::Circle,
-                Path::Path => ReferenceKind::Path,
+                RefKind::Line => ReferenceKind::Line,
+                RefKind::Circle => ReferenceKind::Circle,
+                RefKind::Path => ReferenceKind::Path,
             },
             speed: self.speed,
             heading: self.heading,
