@@ -1,0 +1,53 @@
+//! The scenario family of `scenarios/family/` (written by `scripts/family`): every file loads and
+//! validates, and a short run of the 4 × 4 grid keeps the headings, the case whose headings spun
+//! full turns while a neighbour's planned rotation was a target in (31).
+
+mod common;
+
+use common::{load_scenario, repo_root};
+use mwmr_dmpc::{ControllerKind, NeighbourHeading, run};
+
+#[test]
+fn every_family_scenario_loads_and_validates() {
+    let dir = repo_root().join("scenarios/family");
+    let mut n = 0;
+    for entry in std::fs::read_dir(&dir).expect("scenarios/family exists") {
+        let path = entry.expect("readable").path();
+        if path.extension().is_some_and(|e| e == "toml") {
+            let s = mwmr_dmpc::Scenario::load(&path).unwrap_or_else(|e| panic!("{e}"));
+            assert!(matches!(s.robots.len(), 4 | 16 | 64), "{}", path.display());
+            n += 1;
+        }
+    }
+    assert!(n >= 30, "{n} family scenarios");
+}
+
+/// Largest |e_θ| (rad) over the run.
+fn max_heading_error(scenario: &mwmr_dmpc::Scenario) -> f64 {
+    let record = run(scenario, ControllerKind::Pso, 1, &mut |_, _| true).expect("runs");
+    assert_eq!(record.summary.safety_violations, 0);
+    record
+        .errors
+        .iter()
+        .flatten()
+        .map(|e| e.z.abs())
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn heading_spin_grid_of_16_keeps_its_headings() {
+    let mut s = load_scenario("family/grid-16-1m-line");
+    s.duration = 2.0;
+    let hold = max_heading_error(&s);
+    assert!(
+        hold < 0.6,
+        "max |e_θ| {hold} rad with neighbour_heading = hold"
+    );
+    // The paper's (31) on the same start: the common rotation takes over within two seconds.
+    s.dmpc.neighbour_heading = NeighbourHeading::Trajectory;
+    let trajectory = max_heading_error(&s);
+    assert!(
+        trajectory > 1.0,
+        "max |e_θ| {trajectory} rad with the paper's (31)"
+    );
+}
