@@ -79,6 +79,7 @@ fn record_shapes_follow_the_api() {
         "safety_violations",
         "solver_fallbacks",
         "warnings",
+        "control",
         "solve_time_us",
         "wall_time_s",
     ] {

@@ -265,6 +265,10 @@ fn print_summary(r: &RunRecord) {
         s.safety_violations, s.solver_fallbacks
     );
     println!(
+        "commands:            mean |Δτ| {:.3} N·m per step   max wheel speed {:.0} rad/s",
+        s.control.mean_abs_torque_change, s.control.max_wheel_speed
+    );
+    println!(
         "solve time per step: mean {:.0} µs   p50 {:.0}   p99 {:.0}   max {:.0}",
         s.solve_time_us.mean, s.solve_time_us.p50, s.solve_time_us.p99, s.solve_time_us.max
     );

@@ -317,6 +317,7 @@ mod tests {
             safety_violations: 0,
             solver_fallbacks: seed as usize,
             warnings: Vec::new(),
+            control: Default::default(),
             solve_time_us: Default::default(),
             wall_time_s: 0.0,
         }

@@ -42,6 +42,38 @@ pub struct ConsensusStats {
     pub max: f64,
 }
 
+/// How smooth and physical the applied commands were.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ControlStats {
+    /// Mean over robots, wheels and steps `k ≥ 1` of `|τ_w(k) − τ_w(k−1)|` (N·m), the applied
+    /// torques averaged over each period: the chatter a motor driver sees.
+    pub mean_abs_torque_change: f64,
+    /// Largest `|q̇_w|` of any robot's wheel at any sample (rad/s).
+    pub max_wheel_speed: f64,
+}
+
+impl ControlStats {
+    /// The statistics of `torques` `[N_t][M]` and the wheel speeds of `states` `[N_t + 1][M]`.
+    pub fn of(torques: &[Vec<mwmr_model::Torque>], states: &[Vec<mwmr_model::State>]) -> Self {
+        let (mut sum, mut n) = (0.0, 0usize);
+        for pair in torques.windows(2) {
+            for (a, b) in pair[0].iter().zip(&pair[1]) {
+                sum += (b - a).abs().sum();
+                n += 4;
+            }
+        }
+        let max_wheel_speed = states
+            .iter()
+            .flatten()
+            .map(|s| s.wheel_speeds.amax())
+            .fold(0.0, f64::max);
+        Self {
+            mean_abs_torque_change: if n > 0 { sum / n as f64 } else { 0.0 },
+            max_wheel_speed,
+        }
+    }
+}
+
 /// Timing statistics (µs).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct TimingStats {
@@ -98,6 +130,9 @@ pub struct Summary {
     pub safety_violations: usize,
     /// Solves that fell back to the shifted previous plan.
     pub solver_fallbacks: usize,
+    /// Smoothness of the applied torques and peak wheel speed.
+    #[serde(default)]
+    pub control: ControlStats,
     /// The scenario's warnings from its validation: usable but questionable choices.
     #[serde(default)]
     pub warnings: Vec<String>,
@@ -174,6 +209,25 @@ pub fn consensus_stats(series: &[f64]) -> ConsensusStats {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn control_stats_average_every_wheels_change_and_take_the_fastest_wheel() {
+        use mwmr_model::{Pose, State, Torque, WheelSpeeds};
+        let t = |a: f64| Torque::new(a, -a, 0.0, 1.0);
+        // two robots, three steps: robot 0 changes by (1, 1, 0, 0) twice, robot 1 not at all
+        let torques = vec![
+            vec![t(0.0), t(2.0)],
+            vec![t(1.0), t(2.0)],
+            vec![t(2.0), t(2.0)],
+        ];
+        let state = |q: f64| State::new(Pose::zeros(), WheelSpeeds::new(0.0, q, -2.0 * q, 0.0));
+        let states = vec![vec![state(1.0), state(-3.0)]; 4];
+        let c = ControlStats::of(&torques, &states);
+        // Σ|Δτ| = 2 changes × 2 N·m; averaged over 2 steps × 2 robots × 4 wheels
+        approx::assert_relative_eq!(c.mean_abs_torque_change, 4.0 / 16.0, epsilon = 1e-15);
+        approx::assert_relative_eq!(c.max_wheel_speed, 6.0, epsilon = 1e-15);
+        assert_eq!(ControlStats::of(&[], &[]), ControlStats::default());
+    }
     use approx::assert_relative_eq;
 
     #[test]

@@ -13,6 +13,6 @@ pub mod run;
 pub mod scenario;
 
 pub use error::SimError;
-pub use metrics::{ConsensusStats, Rms, Summary, TimingStats};
+pub use metrics::{ConsensusStats, ControlStats, Rms, Summary, TimingStats};
 pub use run::{RunRecord, build_controller, run, run_with};
 pub use scenario::{RobotSpec, Scenario, ScenarioError};

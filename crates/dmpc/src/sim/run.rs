@@ -28,7 +28,9 @@ use crate::neighbours::NeighbourGrid;
 use crate::seed::plant_seed;
 use crate::settings::ControllerKind;
 use crate::sim::error::SimError;
-use crate::sim::metrics::{RmsAccumulator, Summary, TimingStats, consensus_error, consensus_stats};
+use crate::sim::metrics::{
+    ControlStats, RmsAccumulator, Summary, TimingStats, consensus_error, consensus_stats,
+};
 use crate::sim::scenario::{RobotSpec, Scenario, ScenarioError};
 use mwmr_model::{Plant, Pose, RobotModel, State, Torque, pose_error};
 use nalgebra::Vector3;
@@ -236,6 +238,7 @@ pub fn run_with(
             safety_violations: 0,
             solver_fallbacks: 0,
             warnings,
+            control: Default::default(),
             solve_time_us: TimingStats::default(),
             wall_time_s: 0.0,
         },
@@ -339,6 +342,7 @@ pub fn run_with(
 
     record.summary.rms = rms.rms();
     record.summary.consensus_error = consensus_stats(&record.consensus_error);
+    record.summary.control = ControlStats::of(&record.torques, &record.states);
     let mut times: Vec<f64> = record.solve_time_us.iter().flatten().copied().collect();
     record.summary.solve_time_us = TimingStats::from_samples(&mut times);
     record.summary.wall_time_s = wall.elapsed().as_secs_f64();
