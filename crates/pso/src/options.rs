@@ -42,11 +42,8 @@ pub enum RandomCoefficients {
 pub struct PsoOptions {
     /// Population size `M_pop`. Default `50`. Must be ≥ 1.
     pub particles: usize,
-    /// `Nc_max`: the number of evaluation rounds. Round 1 evaluates the initial swarm; each
-    /// later round moves every particle by (34)–(38) and evaluates it again, so a solve makes
-    /// exactly `particles × iterations` objective evaluations and `iterations − 1` moves
-    /// (the move after the last round would never be evaluated and is skipped).
-    /// This is how pyswarms counts `iters` too. Default `5`. Must be ≥ 1.
+    /// `Nc_max`: evaluation rounds, so exactly `particles × iterations` evaluations per solve
+    /// (as pyswarms counts `iters`; docs/paper-map.md §3.2). Default `5`. Must be ≥ 1.
     pub iterations: usize,
     /// Inertia weight of the first move, `w_max` in (36). Default `0.9`. Finite, ≥ 0, ≥ `w_min`.
     pub w_max: f64,
@@ -56,31 +53,18 @@ pub struct PsoOptions {
     pub c1: f64,
     /// Social factor `c2` of (34). Default `2.0`. Finite, ≥ 0.
     pub c2: f64,
-    /// `v_max` of (37) as a fraction of each dimension's range: `v_max,j = velocity_limit ×
-    /// (upper_j − lower_j)`, `v_min,j = −v_max,j`; initial velocities are uniform in
-    /// `[v_min,j, v_max,j]`. The paper gives no value. Default `0.1`, among the best of
-    /// 0.03–1.0 on the 28-D test problems (example `quality`). Finite, > 0.
+    /// `v_max,j` of (37) as a fraction of dimension `j`'s range; not in the paper, default `0.1`
+    /// (docs/paper-map.md, "v_max"). Finite, > 0.
     pub velocity_limit: f64,
-    /// When `Gbest` is refreshed. Default [`GbestUpdate::Synchronous`]: at the paper's budget
-    /// it converged further than Algorithm 2's in-loop update ([`GbestUpdate::Sequential`]) on
-    /// the 28-D test problems (example `quality`), it does not depend on particle order, and it
-    /// can run in parallel.
+    /// When `Gbest` is refreshed. Default [`GbestUpdate::Synchronous`], Algorithm 2's is
+    /// [`GbestUpdate::Sequential`] (docs/paper-map.md, "Gbest update").
     pub gbest_update: GbestUpdate,
     /// How `r1`, `r2` of (34) are drawn. Default [`RandomCoefficients::PerParticle`], (34) as
-    /// printed: at the paper's budget it converged further than
-    /// [`RandomCoefficients::PerDimension`] on the 28-D test problems, for fewer draws; at
-    /// large budgets per-dimension coefficients converge further on smooth problems (sphere,
-    /// Rosenbrock), so choose them there (example `quality`).
+    /// printed (docs/paper-map.md, "r1, r2").
     pub random_coefficients: RandomCoefficients,
-    /// Evaluate the swarm on rayon's current thread pool. Default `false`: the DMPC layer
-    /// parallelises across agents, one swarm per thread. Requires
-    /// [`GbestUpdate::Synchronous`]: Sequential evaluations depend on each other, and
-    /// [`validate`](Self::validate) rejects the pair rather than silently running serially.
-    /// Results are bit-identical with or without it, on any number of threads. All rounds of
-    /// a solve run inside one job on the pool, in tasks of at least `particles / (4 × threads)`
-    /// particles; it pays off only where a round's evaluations outweigh a fork and join.
-    /// Ignored by [`Pso::minimize_batch`](crate::Pso::minimize_batch), where the batch
-    /// objective decides how to evaluate.
+    /// Evaluate the swarm on rayon's current thread pool, with bit-identical results. Default
+    /// `false` (the DMPC layer parallelises across agents); requires
+    /// [`GbestUpdate::Synchronous`]; ignored by [`Pso::minimize_batch`](crate::Pso::minimize_batch).
     pub parallel: bool,
 }
 
