@@ -9,7 +9,9 @@
 use crate::formation::Formation;
 use crate::obstacle::Obstacle;
 use crate::reference::{PathSegment, Reference};
-use crate::sim::scenario::{MAX_ROBOTS, RobotSpec, Scenario, ScenarioError};
+use crate::sim::scenario::{
+    MAX_ROBOTS, RobotSpec, Scenario, ScenarioError, finite, non_negative, positive,
+};
 use rand::{RngExt, SeedableRng};
 use rand_xoshiro::Xoshiro256PlusPlus;
 use serde::{Deserialize, Serialize};
@@ -133,34 +135,14 @@ impl GenerateOptions {
                 format!("1 to {MAX_ROBOTS} robots, found {}", self.robots),
             ));
         }
-        let positive = |field: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
-                Ok(())
-            } else {
-                Err(bad(field, format!("a finite value > 0, found {v}")))
-            }
-        };
-        let non_negative = |field: &str, v: f64| {
-            if v.is_finite() && v >= 0.0 {
-                Ok(())
-            } else {
-                Err(bad(field, format!("a finite value ≥ 0, found {v}")))
-            }
-        };
         positive("spacing", self.spacing)?;
         positive("speed", self.speed)?;
         positive("turn_radius", self.turn_radius)?;
         positive("obstacle_radius", self.obstacle_radius)?;
         positive("duration", self.duration)?;
         non_negative("offset", self.offset)?;
-        for (field, v) in [
-            ("heading", self.heading),
-            ("heading_error", self.heading_error),
-        ] {
-            if !v.is_finite() {
-                return Err(bad(field, format!("a finite angle (rad), found {v}")));
-            }
-        }
+        finite("heading", self.heading)?;
+        finite("heading_error", self.heading_error)?;
         let r_coll = crate::settings::DmpcSettings::default().r_coll;
         if self.spacing <= r_coll {
             return Err(bad(

@@ -11,6 +11,7 @@ mod validate;
 
 pub use error::{ScenarioError, ScenarioErrorDetail};
 pub use fields::{FieldPath, FieldPathError, FieldSegment};
+pub(crate) use validate::{finite, non_negative, positive};
 
 use crate::formation::Formation;
 use crate::messages::RobotId;

@@ -407,7 +407,7 @@ fn check_offsets(
     Ok(())
 }
 
-fn finite(field: &str, v: f64) -> Result<(), ScenarioError> {
+pub(crate) fn finite(field: &str, v: f64) -> Result<(), ScenarioError> {
     if v.is_finite() {
         Ok(())
     } else {
@@ -418,7 +418,7 @@ fn finite(field: &str, v: f64) -> Result<(), ScenarioError> {
     }
 }
 
-fn positive(field: &str, v: f64) -> Result<(), ScenarioError> {
+pub(crate) fn positive(field: &str, v: f64) -> Result<(), ScenarioError> {
     if v.is_finite() && v > 0.0 {
         Ok(())
     } else {
@@ -429,7 +429,7 @@ fn positive(field: &str, v: f64) -> Result<(), ScenarioError> {
     }
 }
 
-fn non_negative(field: &str, v: f64) -> Result<(), ScenarioError> {
+pub(crate) fn non_negative(field: &str, v: f64) -> Result<(), ScenarioError> {
     if v.is_finite() && v >= 0.0 {
         Ok(())
     } else {
