@@ -14,10 +14,14 @@ use mwmr_model::{Pose, State, WheelSpeeds};
 use std::hint::black_box;
 
 fn message(sender: u32, x: f64, y: f64) -> AgentMessage {
+    message_with_offset(sender, x, y, OFFSETS[(sender - 1) as usize])
+}
+
+fn message_with_offset(sender: u32, x: f64, y: f64, offset: [f64; 2]) -> AgentMessage {
     AgentMessage {
         sender,
         step: 10,
-        offset: OFFSETS[(sender - 1) as usize],
+        offset,
         controls: vec![[0.5, 0.5, 0.5, 0.5]; 7],
         states: (0..8)
             .map(|s| {
@@ -32,6 +36,7 @@ fn message(sender: u32, x: f64, y: f64) -> AgentMessage {
                 ]
             })
             .collect(),
+        ..Default::default()
     }
 }
 
@@ -58,6 +63,23 @@ impl LeaderView {
         }
     }
 
+    /// The same leader in a dense neighbourhood: 16 neighbours on a 1 m grid around it
+    /// (offsets ±1 m and ±2 m in x and y), the case of a robot inside a large grid formation.
+    fn dense() -> Self {
+        let mut view = Self::new();
+        view.inbox.clear();
+        let mut sender = 2;
+        for dx in [-2.0, -1.0, 1.0, 2.0] {
+            for dy in [-2.0, -1.0, 1.0, 2.0] {
+                let offset = [OFFSETS[0][0] + dx, OFFSETS[0][1] + dy];
+                view.inbox
+                    .push(message_with_offset(sender, 2.25 + dx, 2.25 + dy, offset));
+                sender += 1;
+            }
+        }
+        view
+    }
+
     fn observation(&self, step: u64) -> Observation<'_> {
         Observation {
             id: 1,
@@ -73,6 +95,15 @@ impl LeaderView {
 }
 
 fn agent_step(c: &mut Criterion) {
+    for (name, view) in [
+        ("pso_dmpc_agent_step", LeaderView::new()),
+        ("pso_dmpc_agent_step_16_neighbours", LeaderView::dense()),
+    ] {
+        bench_agent(c, name, &view);
+    }
+}
+
+fn bench_agent(c: &mut Criterion, name: &str, view: &LeaderView) {
     let model = common::model();
     let dmpc = DmpcSettings::default();
     let controller =
@@ -88,9 +119,8 @@ fn agent_step(c: &mut Criterion) {
         dmpc.integrator,
         dmpc.horizon,
     );
-    let view = LeaderView::new();
     let mut step = 10u64;
-    c.bench_function("pso_dmpc_agent_step", |b| {
+    c.bench_function(name, |b| {
         b.iter(|| {
             step += 1;
             black_box(agent.step(black_box(&view.observation(step))))

@@ -16,7 +16,7 @@
 
 use crate::compensator::Compensator;
 use crate::controller::{Controller, Observation, Plan, SolveStats};
-use crate::messages::{AgentMessage, RobotId};
+use crate::messages::{AgentMessage, RobotId, best_reference};
 
 use mwmr_model::{Integrator, RobotModel, State, Torque};
 use std::time::Instant;
@@ -46,6 +46,11 @@ pub struct Agent {
     offset: [f64; 2],
     last_state: State,
     last_sent: Option<AgentMessage>,
+    /// Whether the messages relay the reference estimate.
+    relay: bool,
+    /// This step's reference estimate `x_r(k + 1 + s)`, `s = 0..=N_p`, for the next message.
+    reference_estimate: Vec<[f64; 3]>,
+    hops: u32,
 }
 
 impl Agent {
@@ -75,7 +80,16 @@ impl Agent {
             offset: [0.0; 2],
             last_state: State::default(),
             last_sent: None,
+            relay: false,
+            reference_estimate: Vec::with_capacity(horizon + 1),
+            hops: 0,
         }
+    }
+
+    /// Turns relaying the reference estimate in the messages on or off
+    /// ([`DmpcSettings::reference_relay_gain`](crate::DmpcSettings::reference_relay_gain) > 0).
+    pub fn set_reference_relay(&mut self, on: bool) {
+        self.relay = on;
     }
 
     /// The robot's id.
@@ -108,6 +122,9 @@ impl Agent {
     pub fn step(&mut self, obs: &Observation<'_>) -> AgentOutput {
         self.offset = obs.offset;
         self.last_state = *obs.state;
+        if self.relay {
+            self.estimate_reference(obs);
+        }
         let start = Instant::now();
         let stats = self.controller.solve(obs, &mut self.plan);
         let solve_time_us = start.elapsed().as_secs_f64() * 1e6;
@@ -116,6 +133,26 @@ impl Agent {
             torque: self.model.saturate(&self.plan.first_control()),
             solve_time_us,
             stats,
+        }
+    }
+
+    /// The reference estimate for the next message: the leader's own samples, or the estimate
+    /// of the neighbour fewest hops from the leader, one step on.
+    fn estimate_reference(&mut self, obs: &Observation<'_>) {
+        let ts = self.model.params().sample_time;
+        self.reference_estimate.clear();
+        if let Some(r) = obs.reference {
+            for s in 0..=self.horizon {
+                let p = r.pose(obs.time + (s + 1) as f64 * ts);
+                self.reference_estimate.push([p.x, p.y, p.z]);
+            }
+            self.hops = 0;
+        } else if let Some(m) = best_reference(obs.inbox) {
+            for s in 0..=self.horizon {
+                self.reference_estimate
+                    .extend(m.reference_at(obs.step, s + 1));
+            }
+            self.hops = m.hops.saturating_add(1);
         }
     }
 
@@ -132,6 +169,9 @@ impl Agent {
         msg.sender = self.id;
         msg.step = next_step;
         msg.offset = self.offset;
+        msg.reference.clear();
+        msg.reference.extend_from_slice(&self.reference_estimate);
+        msg.hops = self.hops;
         msg.controls.clear();
         let plan = &self.plan;
         let last = plan.controls.last().copied().unwrap_or_else(Torque::zeros);
@@ -173,6 +213,8 @@ impl Agent {
             offset,
             controls: vec![[0.0; 4]; self.horizon],
             states,
+            reference: Vec::new(),
+            hops: 0,
         };
         self.last_sent = Some(msg.clone());
         msg

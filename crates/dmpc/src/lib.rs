@@ -43,9 +43,9 @@ pub use problem::Problem;
 pub use reference::{PathSegment, Reference};
 pub use settings::{
     CompensatorRate, CompensatorSettings, ControllerKind, DmpcSettings, NeighbourHeading,
-    PidSettings, SqpSettings,
+    PidSettings, PsoBasis, SqpSettings,
 };
 pub use sim::{
-    ConsensusStats, Rms, RobotSpec, RunRecord, Scenario, ScenarioError, SimError, Summary,
+    ConsensusStats, Preset, Rms, RobotSpec, RunRecord, Scenario, ScenarioError, SimError, Summary,
     TimingStats, build_controller, run, run_with,
 };

@@ -8,10 +8,14 @@
 //!   controls produce from the sender's predicted state for step `k`.
 //!
 //! So a receiver never sees the sender's *current* state: only what the sender predicted one step
-//! earlier. At `k = 0` (Algorithm 1, line 2) every robot announces its initial state with zero
+//! earlier. With the reference relay on
+//! ([`DmpcSettings::reference_relay_gain`](crate::DmpcSettings::reference_relay_gain) above 0)
+//! a message also carries the sender's estimate of the reference over the horizon.
+//! At `k = 0` (Algorithm 1, line 2) every robot announces its initial state with zero
 //! controls. Messages are plain serde data so that they can cross process and machine boundaries
 //! unchanged.
 
+use mwmr_model::wrap_angle;
 use serde::{Deserialize, Serialize};
 
 /// Identifier of a robot (unique within a scenario).
@@ -30,9 +34,39 @@ pub struct AgentMessage {
     pub controls: Vec<[f64; 4]>,
     /// Assumed states `x̂_j(k + s | k)`, `s = 0..=N_p`: `(x, y, θ, q̇1..q̇4)`.
     pub states: Vec<[f64; 7]>,
+    /// The sender's estimate of the reference pose `x_r(k + s)`, `s = 0..=N_p`: `(x, y, θ)`.
+    /// The leader samples the reference it knows; a follower forwards the estimate of the
+    /// neighbour fewest hops from the leader. Empty when relaying is off or none was heard.
+    #[serde(default)]
+    pub reference: Vec<[f64; 3]>,
+    /// Hops from the leader of `reference` (0: the leader's own samples).
+    #[serde(default)]
+    pub hops: u32,
 }
 
 impl AgentMessage {
+    /// The relayed reference estimate at absolute step `now + s`, read like the assumed
+    /// trajectories (an older message is shifted by its age); past its end the last two samples
+    /// are extrapolated at a constant rate. `None` if the message carries no estimate.
+    pub fn reference_at(&self, now: u64, s: usize) -> Option<[f64; 3]> {
+        let n = self.reference.len();
+        let b = *self.reference.last()?;
+        let i = (now.saturating_sub(self.step) as usize).saturating_add(s);
+        if i < n {
+            return Some(self.reference[i]);
+        }
+        if n == 1 {
+            return Some(b);
+        }
+        let a = self.reference[n - 2];
+        let m = (i - (n - 1)) as f64;
+        Some([
+            b[0] + m * (b[0] - a[0]),
+            b[1] + m * (b[1] - a[1]),
+            b[2] + m * wrap_angle(b[2] - a[2]),
+        ])
+    }
+
     /// The sender's assumed position `p̂_j(k + s | k)` (m), if `s` is within the horizon.
     pub fn position(&self, s: usize) -> Option<[f64; 2]> {
         self.states.get(s).map(|x| [x[0], x[1]])
@@ -42,4 +76,13 @@ impl AgentMessage {
     pub fn pose(&self, s: usize) -> Option<[f64; 3]> {
         self.states.get(s).map(|x| [x[0], x[1], x[2]])
     }
+}
+
+/// The message of `inbox` whose reference estimate is fewest hops from the leader (the first
+/// such in inbox order), if any carries one.
+pub fn best_reference(inbox: &[AgentMessage]) -> Option<&AgentMessage> {
+    inbox
+        .iter()
+        .filter(|m| !m.reference.is_empty())
+        .min_by_key(|m| m.hops)
 }

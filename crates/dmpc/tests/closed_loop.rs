@@ -228,15 +228,16 @@ fn square_on_the_line(leader_gain: f64) -> Scenario {
 fn a_square_of_four_keeps_its_common_heading() {
     // With the default leader gain the formation stays on the reference: RMS heading error below
     // 0.2 rad and RMS position error after 1 s below 0.1 m (a tenth of the side). With the
-    // paper's d_i = 1 and its neighbour headings in (31) the common mode is barely anchored and
-    // the four headings drift together: at least twice the heading error.
+    // paper as printed (d_i = 1, its neighbour headings in (31), no relayed reference) the common
+    // mode is barely anchored and the four headings drift together: at least twice the error.
     let rec = go(&square_on_the_line(
         mwmr_dmpc::DmpcSettings::default().leader_gain,
     ));
     let theta = rec.summary.rms.theta;
     let pos = position_rms_after(&rec, 1.0);
     let mut paper = square_on_the_line(1.0);
-    paper.dmpc.neighbour_heading = mwmr_dmpc::NeighbourHeading::Trajectory;
+    mwmr_dmpc::Preset::Paper.apply(&mut paper);
+    paper.compensator.enabled = false;
     let literal = go(&paper).summary.rms.theta;
     println!("default: θ {theta:.3} rad, position {pos:.3} m; d_i = 1: θ {literal:.3} rad");
     assert!(theta < 0.2, "RMS heading {theta} rad");

@@ -5,7 +5,7 @@
 mod common;
 
 use common::{load_scenario, repo_root};
-use mwmr_dmpc::{ControllerKind, NeighbourHeading, run};
+use mwmr_dmpc::{ControllerKind, NeighbourHeading, PsoBasis, run};
 
 #[test]
 fn every_family_scenario_loads_and_validates() {
@@ -36,8 +36,13 @@ fn max_heading_error(scenario: &mwmr_dmpc::Scenario) -> f64 {
 
 #[test]
 fn heading_spin_grid_of_16_keeps_its_headings() {
+    // The paper's search without the relayed reference, where the cause shows alone.
     let mut s = load_scenario("family/grid-16-1m-line");
     s.duration = 2.0;
+    s.dmpc.reference_relay_gain = 0.0;
+    s.dmpc.pso_basis = PsoBasis::Wheel;
+    s.dmpc.pso_feedback_seed = false;
+    s.dmpc.pso_penalty_smoothing = 0.0;
     let hold = max_heading_error(&s);
     assert!(
         hold < 0.6,
@@ -49,5 +54,15 @@ fn heading_spin_grid_of_16_keeps_its_headings() {
     assert!(
         trajectory > 1.0,
         "max |e_θ| {trajectory} rad with the paper's (31)"
+    );
+    // With the defaults every follower also hears the reference, which anchors the common
+    // rotation even with the paper's neighbour headings.
+    let mut d = load_scenario("family/grid-16-1m-line");
+    d.duration = 2.0;
+    d.dmpc.neighbour_heading = NeighbourHeading::Trajectory;
+    let relayed = max_heading_error(&d);
+    assert!(
+        relayed < 0.6,
+        "max |e_θ| {relayed} rad with the relay and the paper's (31)"
     );
 }

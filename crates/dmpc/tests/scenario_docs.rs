@@ -49,3 +49,30 @@ fn every_key_is_documented() {
         .collect();
     assert!(missing.is_empty(), "undocumented keys: {missing:?}");
 }
+
+/// The "Presets" table lists exactly the keys each preset sets.
+#[test]
+fn the_presets_table_lists_what_each_preset_sets() {
+    let doc =
+        std::fs::read_to_string(repo_root().join("docs/scenarios.md")).expect("docs/scenarios.md");
+    let section = doc
+        .split("## Presets")
+        .nth(1)
+        .and_then(|s| s.split("\n## ").next())
+        .expect("a Presets section");
+    let listed: Vec<&str> = section
+        .lines()
+        .filter_map(|l| l.strip_prefix("| `"))
+        .filter_map(|l| l.split('`').next())
+        .collect();
+    for preset in mwmr_dmpc::Preset::ALL {
+        let mut fields = preset.fields();
+        fields.sort();
+        let mut table: Vec<String> = listed.iter().map(|s| s.to_string()).collect();
+        table.sort();
+        assert_eq!(
+            table, fields,
+            "docs/scenarios.md's table for preset {preset}"
+        );
+    }
+}

@@ -54,6 +54,7 @@ fn nan_neighbour_message_falls_back_to_the_shifted_previous_solution() {
         offset: [0.0, 1.0],
         controls: vec![[0.0; 4]; 7],
         states: vec![[f64::NAN; 7]; 8],
+        ..Default::default()
     };
     let mut o = lone_leader_observation(1, &state, &r, &[]);
     let inbox = [msg];

@@ -13,7 +13,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use mwmr_dmpc::sim::compare::{Comparison, MeanStd, compare_with_progress};
 use mwmr_dmpc::sim::metrics::Summary;
 use mwmr_dmpc::sim::run::{RunRecord, run};
-use mwmr_dmpc::{ControllerKind, Scenario, SimError};
+use mwmr_dmpc::{ControllerKind, Preset, Scenario, SimError};
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -58,6 +58,9 @@ struct RunArgs {
     /// Seed of every random draw (default: the scenario's `seed`).
     #[arg(long)]
     seed: Option<u64>,
+    /// Apply a preset over the file's settings (`paper`: the paper as printed; docs/scenarios.md).
+    #[arg(long)]
+    preset: Option<Preset>,
     /// Write summary.json, CSV time series and SVG plots into this directory.
     #[arg(long)]
     out: Option<PathBuf>,
@@ -79,6 +82,9 @@ struct CompareArgs {
     /// Controllers to compare, comma-separated.
     #[arg(long, value_delimiter = ',', default_value = "pso,sqp,pid")]
     controllers: Vec<ControllerKind>,
+    /// Apply a preset over the file's settings (`paper`: the paper as printed; docs/scenarios.md).
+    #[arg(long)]
+    preset: Option<Preset>,
     /// Print the comparison as JSON (statistics, per-run rows and the paper's table).
     #[arg(long)]
     json: bool,
@@ -147,6 +153,25 @@ fn load(path: &std::path::Path) -> Result<(Scenario, Vec<String>), Failure> {
     Scenario::load_with_warnings(path).map_err(|e| Failure::Input(e.message))
 }
 
+/// Loads `path` and applies `preset` over its settings, checking the result again.
+fn load_with_preset(
+    path: &std::path::Path,
+    preset: Option<Preset>,
+) -> Result<(Scenario, Vec<String>), Failure> {
+    let (mut scenario, warnings) = load(path)?;
+    if let Some(p) = preset {
+        p.apply(&mut scenario);
+        scenario.validate().map_err(|e| {
+            Failure::Input(format!(
+                "{}: with --preset {p}: {}",
+                path.display(),
+                e.message
+            ))
+        })?;
+    }
+    Ok((scenario, warnings))
+}
+
 fn print_warnings(path: &std::path::Path, warnings: &[String]) {
     for w in warnings {
         eprintln!("warning: {}: {w}", path.display());
@@ -202,7 +227,7 @@ fn progress_bar(quiet: bool, total: u64, label: &str) -> ProgressBar {
 }
 
 fn cmd_run(a: &RunArgs) -> Result<(), Failure> {
-    let (scenario, warnings) = load(&a.scenario)?;
+    let (scenario, warnings) = load_with_preset(&a.scenario, a.preset)?;
     print_warnings(&a.scenario, &warnings);
     let controller = a.controller.unwrap_or(scenario.controller);
     let seed = a.seed.unwrap_or(scenario.seed);
@@ -276,7 +301,7 @@ fn print_summary(r: &RunRecord) {
 }
 
 fn cmd_compare(a: &CompareArgs) -> Result<(), Failure> {
-    let (scenario, warnings) = load(&a.scenario)?;
+    let (scenario, warnings) = load_with_preset(&a.scenario, a.preset)?;
     print_warnings(&a.scenario, &warnings);
     let seeds: Vec<u64> = (0..a.seeds)
         .map(|k| scenario.seed.wrapping_add(k))

@@ -27,12 +27,15 @@
 //!
 //! with `d_i = 0` for followers. The paper's `d_i = 1` leaves the formation's common motion
 //! almost unanchored (followers chase one another's predictions, the leader gives the reference
-//! `1/(N_i + 1)`); the default is 10 — see `docs/paper-map.md`, "Leader gain".
+//! `1/(N_i + 1)`); the default is 10 — see `docs/paper-map.md`, "Leader gain". A follower that
+//! hears a relayed reference estimate `x̂_r` adds `d_f (x̂_r + h_i)` the same way
+//! ([`DmpcSettings::reference_relay_gain`]; docs/paper-map.md, "Reference relay").
 
 mod reach;
 
 use crate::controller::Observation;
 use crate::error::DmpcError;
+use crate::messages::best_reference;
 use crate::obstacle::Obstacle;
 use crate::settings::{DmpcSettings, NeighbourHeading};
 use mwmr_model::{Integrator, Pose, RobotModel, State, Torque, pose_error, wrap_angle};
@@ -97,6 +100,11 @@ pub struct Problem {
     reference_preview: bool,
     leader_gain: f64,
     neighbour_heading: NeighbourHeading,
+    relay_gain: f64,
+    /// Huber width of the penalties' kink (0: the paper's `K δ`).
+    smoothing: f64,
+    /// Whether this solve's desired states carry the reference (the leader's own, or relayed).
+    anchored: bool,
     x0: State,
     /// `x^d(k+s+1)`, `s = 0..N_p`.
     desired: Vec<Pose>,
@@ -118,7 +126,7 @@ pub struct Problem {
 /// `‖p − centre‖²` exceeds `(R_o + R_obs)²` by a relative margin far above round-off, the
 /// clearance exceeds `R_obs` and the term is exactly zero, as the full formula would give.
 #[inline(always)]
-fn obstacle_term(o: &Obstacle, p: &Vector2<f64>, k_obs: f64, r_obs: f64) -> f64 {
+fn obstacle_term(o: &Obstacle, p: &Vector2<f64>, k_obs: f64, r_obs: f64, smooth: f64) -> f64 {
     if let Obstacle::Circle { center, radius } = *o {
         let t = radius + r_obs;
         let d2 = (p.x - center[0]) * (p.x - center[0]) + (p.y - center[1]) * (p.y - center[1]);
@@ -127,7 +135,24 @@ fn obstacle_term(o: &Obstacle, p: &Vector2<f64>, k_obs: f64, r_obs: f64) -> f64 
         }
     }
     let c = o.clearance(p);
-    if c <= r_obs { k_obs * (r_obs - c) } else { 0.0 }
+    if c <= r_obs {
+        k_obs * depth(r_obs - c, smooth)
+    } else {
+        0.0
+    }
+}
+
+/// A penalty's depth term: `δ` (the paper), or with `smooth = w > 0` its Huber smoothing,
+/// `δ²/(2w)` below `w` and `δ − w/2` beyond, which has no kink where the penalty starts.
+#[inline(always)]
+fn depth(delta: f64, smooth: f64) -> f64 {
+    if smooth <= 0.0 {
+        delta
+    } else if delta < smooth {
+        delta * delta / (2.0 * smooth)
+    } else {
+        delta - 0.5 * smooth
+    }
 }
 
 impl Problem {
@@ -146,6 +171,12 @@ impl Problem {
             return Err(DmpcError::InvalidSetting {
                 field: "dmpc.leader_gain",
                 expected: "a finite positive gain d_i",
+            });
+        }
+        if !(settings.reference_relay_gain.is_finite() && settings.reference_relay_gain >= 0.0) {
+            return Err(DmpcError::InvalidSetting {
+                field: "dmpc.reference_relay_gain",
+                expected: "a finite, non-negative gain d_f",
             });
         }
         if !(settings.safety_margin.is_finite() && settings.safety_margin >= 0.0) {
@@ -168,6 +199,9 @@ impl Problem {
             reference_preview: settings.reference_preview,
             leader_gain: settings.leader_gain,
             neighbour_heading: settings.neighbour_heading,
+            relay_gain: settings.reference_relay_gain,
+            smoothing: 0.0,
+            anchored: false,
             x0: State::default(),
             desired: vec![Pose::zeros(); n],
             neighbour_positions: Vec::with_capacity(8 * n),
@@ -211,6 +245,18 @@ impl Problem {
         &self.desired
     }
 
+    /// Whether the desired states of the current solve carry the reference: the leader's own,
+    /// or a relayed estimate.
+    pub fn anchored(&self) -> bool {
+        self.anchored
+    }
+
+    /// Smooths the kinks of the penalties (32)–(33) over a depth `width` (m), see
+    /// [`DmpcSettings::pso_penalty_smoothing`]; `0`, a new problem's value, is the paper's.
+    pub fn set_penalty_smoothing(&mut self, width: f64) {
+        self.smoothing = width.max(0.0);
+    }
+
     /// Number of neighbours heard this step.
     pub fn neighbour_count(&self) -> usize {
         self.n_neighbours
@@ -241,7 +287,9 @@ impl Problem {
 
     /// Sets the problem for step `obs.step`: the initial state, the desired states (31) over the
     /// horizon and the neighbours' assumed positions, from the observation alone. A robot given
-    /// the reference (the leader) weights it by `d_i` = [`DmpcSettings::leader_gain`].
+    /// the reference (the leader) weights it by `d_i` = [`DmpcSettings::leader_gain`]; a
+    /// follower weights the relayed estimate fewest hops from the leader by `d_f` =
+    /// [`DmpcSettings::reference_relay_gain`].
     ///
     /// A message that starts at an older step than `obs.step` (a delayed one) is read shifted by
     /// the difference, its last state held beyond its end. A robot that hears nobody and is not
@@ -258,6 +306,12 @@ impl Problem {
 
         self.n_neighbours = obs.inbox.len();
         self.neighbour_positions.clear();
+        let relayed = if obs.reference.is_none() && self.relay_gain > 0.0 {
+            best_reference(obs.inbox)
+        } else {
+            None
+        };
+        self.anchored = obs.reference.is_some() || relayed.is_some();
         for s in 0..n {
             let mut sum = Vector3::zeros();
             let mut count = 0.0;
@@ -286,6 +340,10 @@ impl Problem {
                 let r = reference.pose(t);
                 let d = self.leader_gain;
                 sum += d * Vector3::new(r.x + h_i.x, r.y + h_i.y, wrap_angle(r.z - theta_i));
+                count += d;
+            } else if let Some(r) = relayed.and_then(|m| m.reference_at(obs.step, s + 1)) {
+                let d = self.relay_gain;
+                sum += d * Vector3::new(r[0] + h_i.x, r[1] + h_i.y, wrap_angle(r[2] - theta_i));
                 count += d;
             }
             self.desired[s] = if count > 0.0 {
@@ -361,16 +419,22 @@ impl Problem {
         self.evaluate(u)
     }
 
-    /// The rollout and the sums of (26); the breakdown lives in registers.
     #[inline(always)]
     fn evaluate(&self, u: &[f64]) -> CostBreakdown {
+        let u = &u[..4 * self.horizon];
+        self.evaluate_with(|s| self.torque(u, s))
+    }
+
+    /// The rollout and the sums of (26) for the torque sequence `torque_of(s)`, `s = 0..N_p`,
+    /// each already in the torque box (the breakdown lives in registers).
+    #[inline(always)]
+    pub fn evaluate_with<F: Fn(usize) -> Torque>(&self, torque_of: F) -> CostBreakdown {
         let n = self.horizon;
-        let u = &u[..4 * n];
         let (q, r) = (&self.q, &self.r);
         let mut c = CostBreakdown::default();
         let mut x = self.x0;
         for s in 0..n {
-            let torque = self.torque(u, s);
+            let torque = torque_of(s);
             x = self.model.predict_saturated(&x, &torque, self.integrator);
             let e = self.pose_error(&x.pose, s);
             let tracking = e.dot(&q.component_mul(&e));
@@ -412,7 +476,7 @@ impl Problem {
         for q in points {
             let d2 = (p - q).norm_squared();
             if d2 <= r2 {
-                sum += self.k_coll * (self.r_coll - d2.sqrt());
+                sum += self.k_coll * depth(self.r_coll - d2.sqrt(), self.smoothing);
             }
         }
         sum
@@ -423,7 +487,7 @@ impl Problem {
     fn obstacle_sum(&self, obstacles: &[Obstacle], p: &Vector2<f64>) -> f64 {
         let mut sum = 0.0;
         for o in obstacles {
-            sum += obstacle_term(o, p, self.k_obs, self.r_obs);
+            sum += obstacle_term(o, p, self.k_obs, self.r_obs, self.smoothing);
         }
         sum
     }

@@ -42,6 +42,7 @@ fn leader_gain_weights_the_reference_in_eq_31() {
         offset: [0.0, 0.0],
         controls: vec![[0.0; 4]; 7],
         states: vec![[1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]; 8],
+        ..Default::default()
     };
     let reference = Reference::Line {
         start: [0.0, 0.0],
@@ -85,6 +86,7 @@ fn desired_state_is_eq_31_average() {
         states: (0..8)
             .map(|s| [s as f64, 2.0, 0.2, 0.0, 0.0, 0.0, 0.0])
             .collect(),
+        ..Default::default()
     };
     let reference = Reference::Line {
         start: [0.0, 0.0],
@@ -229,6 +231,7 @@ fn skipped_penalties_match_the_full_sum() {
         states: (0..8)
             .map(|s| [x + 0.05 * s as f64, y, 0.0, 0.0, 0.0, 0.0, 0.0])
             .collect(),
+        ..Default::default()
     };
     let inbox = [
         message(2, 0.3, 0.1),
@@ -322,6 +325,100 @@ fn penalties_are_linear_inside_the_radius() {
     );
 }
 
+#[test]
+fn smoothed_penalties_have_no_kink_and_join_the_linear_part() {
+    let mut p = problem();
+    p.set_penalty_smoothing(0.05);
+    let state = State::default();
+    let obstacle = Obstacle::Circle {
+        center: [1.0, 0.0],
+        radius: 0.8,
+    };
+    let obs = Observation {
+        id: 1,
+        step: 0,
+        time: 0.0,
+        state: &state,
+        offset: [0.0, 0.0],
+        reference: None,
+        inbox: &[],
+        obstacles: std::slice::from_ref(&obstacle),
+    };
+    p.update(&obs);
+    // R_obs + margin = 0.35 m. Depth δ = 0.15 > w: K (δ − w/2).
+    assert_relative_eq!(
+        p.obstacle_penalty(&Vector2::new(0.0, 0.0)),
+        1e7 * 0.125,
+        epsilon = 1e-6
+    );
+    // δ = 0.02 < w: K δ² / (2w).
+    assert_relative_eq!(
+        p.obstacle_penalty(&Vector2::new(-0.13, 0.0)),
+        1e7 * 0.02 * 0.02 / 0.1,
+        epsilon = 1e-3
+    );
+    // the slope just inside the radius is ~0 instead of K
+    let at = |x: f64| p.obstacle_penalty(&Vector2::new(x, 0.0));
+    let slope = (at(-0.1499) - at(-0.15)) / 1e-4;
+    assert!(slope.abs() < 1e7 * 0.01, "slope {slope}");
+}
+
+/// The common translation of large formations: with the paper's (31) a follower's target is
+/// only its neighbours' plans, so the formation's translation is anchored through the leader
+/// alone and drifts as a group. The reference relayed in the messages (`d_f`) pulls every
+/// follower's target towards its own slot.
+#[test]
+fn translation_drift_follower_target_anchored_by_relayed_reference() {
+    // the neighbour (offset 0) plans to drift at +0.1 m per step in y; the reference stays at
+    // the origin, relayed from the leader
+    let msg = AgentMessage {
+        sender: 2,
+        step: 0,
+        offset: [0.0, 0.0],
+        controls: vec![[0.0; 4]; 7],
+        states: (0..8)
+            .map(|s| [0.0, 0.1 * s as f64, 0.0, 0.0, 0.0, 0.0, 0.0])
+            .collect(),
+        reference: vec![[0.0, 0.0, 0.0]; 8],
+        hops: 0,
+    };
+    let state = State::default();
+    let obs = Observation {
+        id: 1,
+        step: 0,
+        time: 0.0,
+        state: &state,
+        offset: [0.0, 0.0],
+        reference: None,
+        inbox: std::slice::from_ref(&msg),
+        obstacles: &[],
+    };
+    let model = RobotModel::new(RobotParams::default()).expect("valid");
+    for gain in [0.0, 3.0] {
+        let settings = DmpcSettings {
+            reference_relay_gain: gain,
+            ..DmpcSettings::default()
+        };
+        let mut p = Problem::new(model.clone(), &settings).expect("valid");
+        p.update(&obs);
+        assert_eq!(p.anchored(), gain > 0.0);
+        for s in 0..7 {
+            // (0.1 (s + 1) + d_f · 0) / (1 + d_f)
+            let expect = 0.1 * (s + 1) as f64 / (1.0 + gain);
+            assert_relative_eq!(p.desired()[s].y, expect, epsilon = 1e-12);
+        }
+    }
+    // beyond the relayed samples the estimate is extrapolated at a constant rate
+    let moving = AgentMessage {
+        step: 3,
+        reference: vec![[0.0, 0.0, 0.0], [0.1, 0.0, 0.0]],
+        ..Default::default()
+    };
+    let r = moving.reference_at(4, 2).expect("has an estimate");
+    assert_relative_eq!(r[0], 0.3, epsilon = 1e-12);
+    assert!(AgentMessage::default().reference_at(0, 0).is_none());
+}
+
 /// The heading spin of large formations (a 4 × 4 grid's headings turned full circles under
 /// PSO-DMPC): with the paper's `"trajectory"`, a neighbour's *planned* rotation becomes this
 /// robot's target over the horizon, its plan copies it and sends it back, and the formation's
@@ -337,6 +434,7 @@ fn heading_spin_neighbour_planned_rotation_is_not_a_target_with_hold() {
         states: (0..8)
             .map(|s| [1.0, 0.0, 0.1 * s as f64, 0.0, 0.0, 0.0, 0.0])
             .collect(),
+        ..Default::default()
     };
     let state = State::default();
     let obs = Observation {

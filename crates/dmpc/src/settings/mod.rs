@@ -5,9 +5,11 @@
 //! does not give is marked as our choice (see `docs/paper-map.md`).
 
 mod pid;
+mod pso;
 mod sqp;
 
 pub use pid::PidSettings;
+pub use pso::PsoBasis;
 pub use sqp::SqpSettings;
 
 use mwmr_model::Integrator;
@@ -110,6 +112,30 @@ pub struct DmpcSettings {
     /// `θ̂_j(k+1)` over the horizon, `"trajectory"` the paper's `θ̂_j(k+s+1)`
     /// (docs/paper-map.md, "Neighbour heading").
     pub neighbour_heading: NeighbourHeading,
+    /// A follower's gain `d_f` on the reference estimate relayed hop by hop in the messages,
+    /// added to (31) as the leader adds `d_i`. `0`: the paper (followers know only their
+    /// neighbours' plans); default 10, finite, ≥ 0 (docs/paper-map.md, "Reference relay").
+    pub reference_relay_gain: f64,
+    /// PSO-DMPC only: the swarm's coordinates, `"body"` (default: three body-frame forces per
+    /// step) or `"wheel"` (the paper's four torques) (docs/paper-map.md, "PSO search space").
+    pub pso_basis: PsoBasis,
+    /// PSO-DMPC only: move blocking, the number of blocks the horizon's inputs share; `0`
+    /// (default) or `≥ horizon`: one input per step, as the paper.
+    pub pso_blocks: usize,
+    /// PSO-DMPC only: seed one particle with a feedback plan towards the desired states (31)
+    /// (default true; docs/paper-map.md, "PSO seeds").
+    pub pso_feedback_seed: bool,
+    /// PSO-DMPC only: time constant (s) of the feedback seed's proportional law; > 0, default 0.1.
+    pub pso_feedback_time: f64,
+    /// PSO-DMPC only: the feedback seed feeds the desired states' velocity forward, where the
+    /// target carries the reference (default true).
+    pub pso_feedback_feedforward: bool,
+    /// PSO-DMPC only: band (m) beyond `R_obs` + margin within which the feedback seed slides
+    /// along an obstacle instead of pushing into it; `0`: off, default 0.2.
+    pub pso_feedback_slide: f64,
+    /// PSO-DMPC only: depth (m) over which the kinks of the penalties (32)–(33) are smoothed
+    /// (Huber); `0`: the paper's `K δ`, default 0.05. SQP-DMPC keeps the paper's penalties.
+    pub pso_penalty_smoothing: f64,
 }
 
 /// How a neighbour's assumed heading enters the desired state (31)
@@ -142,6 +168,14 @@ impl Default for DmpcSettings {
             leader_gain: 10.0,
             safety_margin: 0.05,
             neighbour_heading: NeighbourHeading::Hold,
+            reference_relay_gain: 10.0,
+            pso_basis: PsoBasis::Body,
+            pso_blocks: 0,
+            pso_feedback_seed: true,
+            pso_feedback_time: 0.1,
+            pso_feedback_feedforward: true,
+            pso_feedback_slide: 0.2,
+            pso_penalty_smoothing: 0.05,
         }
     }
 }

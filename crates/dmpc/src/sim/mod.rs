@@ -15,4 +15,4 @@ pub mod scenario;
 pub use error::SimError;
 pub use metrics::{ConsensusStats, ControlStats, Rms, Summary, TimingStats};
 pub use run::{RunRecord, build_controller, run, run_with};
-pub use scenario::{RobotSpec, Scenario, ScenarioError};
+pub use scenario::{Preset, RobotSpec, Scenario, ScenarioError};

@@ -205,6 +205,7 @@ pub fn run_with(
             scenario.dmpc.integrator,
             scenario.dmpc.horizon,
         );
+        agent.set_reference_relay(scenario.dmpc.reference_relay_gain > 0.0);
         let offset = scenario.formation.offset_at(index, 0.0).unwrap_or([0.0; 2]);
         let outbox = agent.initial_message(&state, offset);
         robots.push(Robot {

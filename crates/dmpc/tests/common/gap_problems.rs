@@ -97,6 +97,7 @@ fn message(
         offset: OFFSETS[(sender - 1) as usize],
         controls: vec![[0.0; 4]; horizon],
         states,
+        ..Default::default()
     }
 }
 

@@ -7,10 +7,12 @@
 
 mod error;
 mod fields;
+mod preset;
 mod validate;
 
 pub use error::{ScenarioError, ScenarioErrorDetail};
 pub use fields::{FieldPath, FieldPathError, FieldSegment};
+pub use preset::Preset;
 pub(crate) use validate::{finite, non_negative, positive};
 
 use crate::formation::Formation;
@@ -52,6 +54,8 @@ pub struct RobotSpec {
 pub struct Scenario {
     /// A short name used in outputs.
     pub name: String,
+    /// A named set of settings under the file's own keys (`"paper"`: the paper as printed).
+    pub preset: Option<Preset>,
     /// Simulated duration (s).
     pub duration: f64,
     /// Seed of every random draw (uncertainty, disturbance, optimizers).
@@ -89,6 +93,7 @@ impl Default for Scenario {
     fn default() -> Self {
         Self {
             name: String::from("scenario"),
+            preset: None,
             duration: 20.0,
             seed: 0,
             controller: ControllerKind::default(),
@@ -166,7 +171,7 @@ impl Scenario {
         origin: &str,
     ) -> Result<(Scenario, Vec<String>), ScenarioError> {
         let scenario: Scenario = match toml::from_str(text) {
-            Ok(s) => s,
+            Ok(s) => Self::with_preset_base(s, text)?,
             Err(e) => {
                 let pos = e.span().map(|sp| line_col(text, sp.start));
                 let field = pos
@@ -191,6 +196,19 @@ impl Scenario {
                 Err(e.located(origin, pos))
             }
         }
+    }
+
+    /// A scenario that names a preset, re-read with the preset's values under the file's keys.
+    fn with_preset_base(scenario: Scenario, text: &str) -> Result<Scenario, ScenarioError> {
+        let Some(preset) = scenario.preset else {
+            return Ok(scenario);
+        };
+        let fail = |e: &dyn std::fmt::Display| {
+            ScenarioError::at_field("preset", format!("cannot apply the preset: {e}"))
+        };
+        let file: toml::Value = toml::from_str(text).map_err(|e| fail(&e))?;
+        let tree = preset.base_for(file).map_err(|e| fail(&e))?;
+        tree.try_into().map_err(|e| fail(&e))
     }
 
     /// Reads, parses and validates the scenario file at `path`.

@@ -79,6 +79,10 @@ impl Scenario {
         positive("dmpc.r_coll", d.r_coll)?;
         positive("dmpc.r_obs", d.r_obs)?;
         non_negative("dmpc.safety_margin", d.safety_margin)?;
+        non_negative("dmpc.reference_relay_gain", d.reference_relay_gain)?;
+        positive("dmpc.pso_feedback_time", d.pso_feedback_time)?;
+        non_negative("dmpc.pso_feedback_slide", d.pso_feedback_slide)?;
+        non_negative("dmpc.pso_penalty_smoothing", d.pso_penalty_smoothing)?;
         non_negative("dmpc.terminal_weight", d.terminal_weight)?;
         positive("dmpc.detection_range", d.detection_range)?;
         self.sqp.validate().map_err(|e| dmpc_error("sqp", &e))?;

@@ -3,15 +3,18 @@
 //! Each solve:
 //! 1. [`Problem::update`] sets the desired states (31) from the messages (and the reference for
 //!    the leader);
-//! 2. the swarm searches the torque box `[u_min, u_max]^{4·N_p}` (28) for the minimum of
-//!    [`Problem::cost`] with the paper's 50 particles × 5 iterations;
+//! 2. the swarm searches the torque box (28) for the minimum of the cost (26), with the paper's
+//!    50 particles × 5 iterations, in the coordinates of [`DmpcSettings::pso_basis`] and
+//!    [`DmpcSettings::pso_blocks`] (the paper: the `4·N_p` wheel torques);
 //! 3. the plan is the best position (saturated) and its rollout through the prediction model
 //!    (27), so `Plan::states[s] = x*(k+s|k)`.
 //!
 //! **Warm start** ([`DmpcSettings::warm_start`], default on): the previous optimum shifted by one
 //! step with its last input repeated — the assumed sequence (24) — is injected as one particle,
 //! so a solve never returns anything worse than continuing the previous plan. Off gives the
-//! paper's Algorithm 2 (every particle drawn at random in the box).
+//! paper's Algorithm 2 (every particle drawn at random in the box). **Feedback seed**
+//! ([`DmpcSettings::pso_feedback_seed`], default on): one more particle is the plan of a
+//! proportional law towards the desired states (31) ([`feedback`]).
 //!
 //! **Seeding**: every solve's randomness comes from [`crate::seed::pso_solve_seed`]`(run seed, robot id, step)`,
 //! a SplitMix64 mix, so a run is bit-identical whatever the number of threads and the order in
@@ -25,8 +28,13 @@ use crate::messages::RobotId;
 use crate::problem::Problem;
 use crate::seed::pso_solve_seed;
 use crate::settings::DmpcSettings;
+use basis::Basis;
+use feedback::FeedbackLaw;
 use mwmr_model::{RobotModel, State};
 use mwmr_pso::{Pso, PsoOptions};
+
+mod basis;
+pub mod feedback;
 
 /// One robot's PSO-DMPC controller.
 #[derive(Debug)]
@@ -41,6 +49,14 @@ pub struct PsoDmpc {
     has_previous: bool,
     /// The shifted previous optimum, the warm start.
     shifted: Vec<f64>,
+    basis: Basis,
+    /// The feedback seed's law, when on.
+    feedback: Option<FeedbackLaw>,
+    /// The injected particles in the swarm's coordinates: the warm start, the feedback seed.
+    seeds: [Vec<f64>; 2],
+    /// A torque sequence (`4·N_p`).
+    scratch: Vec<f64>,
+    bounds: (f64, f64),
 }
 
 impl PsoDmpc {
@@ -48,8 +64,8 @@ impl PsoDmpc {
     /// `dmpc`, swarm options `options` and run seed `seed`.
     ///
     /// ## Errors
-    /// [`DmpcError::InvalidSetting`] for a zero horizon; [`DmpcError::Pso`] for invalid swarm
-    /// options or an empty torque box.
+    /// [`DmpcError::InvalidSetting`] for a zero horizon or a PSO-DMPC setting out of its domain;
+    /// [`DmpcError::Pso`] for invalid swarm options or an empty torque box.
     ///
     /// ```
     /// use mwmr_dmpc::{Controller, Observation, Plan, PsoDmpc, DmpcSettings};
@@ -76,9 +92,37 @@ impl PsoDmpc {
         seed: u64,
     ) -> Result<Self, DmpcError> {
         let (lo, hi) = (model.params().torque_min, model.params().torque_max);
-        let problem = Problem::new(model, dmpc)?;
+        let mut problem = Problem::new(model, dmpc)?;
+        let check = |field: &'static str, ok: bool, expected: &'static str| {
+            if ok {
+                Ok(())
+            } else {
+                Err(DmpcError::InvalidSetting { field, expected })
+            }
+        };
+        let w = dmpc.pso_penalty_smoothing;
+        check(
+            "dmpc.pso_penalty_smoothing",
+            w.is_finite() && w >= 0.0,
+            "a finite, non-negative depth in metres",
+        )?;
+        let t = dmpc.pso_feedback_time;
+        check(
+            "dmpc.pso_feedback_time",
+            t.is_finite() && t > 0.0,
+            "a finite positive time in seconds",
+        )?;
+        let band = dmpc.pso_feedback_slide;
+        check(
+            "dmpc.pso_feedback_slide",
+            band.is_finite() && band >= 0.0,
+            "a finite, non-negative band in metres",
+        )?;
+        problem.set_penalty_smoothing(w);
         let dim = problem.dim();
-        let pso = Pso::new(&vec![lo; dim], &vec![hi; dim], options.clone())?;
+        let basis = Basis::new(dmpc);
+        let zdim = basis.dim();
+        let pso = Pso::new(&vec![lo; zdim], &vec![hi; zdim], options.clone())?;
         Ok(Self {
             id,
             seed,
@@ -88,6 +132,15 @@ impl PsoDmpc {
             previous: vec![0.0; dim],
             has_previous: false,
             shifted: vec![0.0; dim],
+            basis,
+            feedback: dmpc.pso_feedback_seed.then_some(FeedbackLaw {
+                time: t,
+                feedforward: dmpc.pso_feedback_feedforward,
+                slide: band,
+            }),
+            seeds: [vec![0.0; zdim], vec![0.0; zdim]],
+            scratch: vec![0.0; dim],
+            bounds: (lo, hi),
         })
     }
 
@@ -119,15 +172,44 @@ impl Controller for PsoDmpc {
         if self.has_previous {
             shift_controls(&self.previous, &mut self.shifted);
         }
-        let warm = [self.shifted.as_slice()];
-        let warm: &[&[f64]] = if use_warm { &warm } else { &[] };
+        let (lo, hi) = self.bounds;
+        let basis = &self.basis;
+        let mut n_seeds = 0;
+        if use_warm {
+            into_coordinates(basis, &self.shifted, &mut self.seeds[0], lo, hi);
+            n_seeds += 1;
+        }
+        if let Some(law) = &self.feedback {
+            // The desired motion is fed forward only where the target carries the reference: a
+            // target made of the neighbours' plans alone would copy their common drift.
+            law.plan(&self.problem, self.problem.anchored(), &mut self.scratch);
+            into_coordinates(basis, &self.scratch, &mut self.seeds[n_seeds], lo, hi);
+            n_seeds += 1;
+        }
+        let warm: [&[f64]; 2] = [&self.seeds[0], &self.seeds[1]];
+        let warm = &warm[..n_seeds];
         let problem = &self.problem;
-        let objective = |u: &[f64]| problem.cost(u);
-        match self.pso.minimize(&objective, warm, seed) {
+        let result = if basis.literal {
+            let objective = |u: &[f64]| problem.cost(u);
+            self.pso.minimize(&objective, warm, seed)
+        } else {
+            let model = problem.model();
+            let objective = |z: &[f64]| {
+                problem
+                    .evaluate_with(|s| model.saturate(&basis.torque(z, s)))
+                    .total()
+            };
+            self.pso.minimize(&objective, warm, seed)
+        };
+        match result {
             Ok(solution) if solution.best_cost.is_finite() => {
                 let evaluations = solution.evaluations;
                 let cost = solution.best_cost;
-                self.previous.copy_from_slice(&solution.best_position);
+                if basis.literal {
+                    self.previous.copy_from_slice(&solution.best_position);
+                } else {
+                    basis.expand(problem.model(), &solution.best_position, &mut self.previous);
+                }
                 self.has_previous = true;
                 Self::write_plan(&self.problem, &self.previous, plan);
                 SolveStats {
@@ -154,5 +236,15 @@ impl Controller for PsoDmpc {
                 }
             }
         }
+    }
+}
+
+/// A torque sequence as swarm coordinates: itself for the paper's literal coordinates, else its
+/// projection onto the basis.
+fn into_coordinates(basis: &Basis, u: &[f64], z: &mut [f64], lo: f64, hi: f64) {
+    if basis.literal {
+        z.copy_from_slice(u);
+    } else {
+        basis.project(u, z, lo, hi);
     }
 }
