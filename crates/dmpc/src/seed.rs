@@ -30,6 +30,15 @@ pub fn plant_seed(seed: u64, index: usize) -> u64 {
     splitmix64(seed ^ splitmix64(index as u64))
 }
 
+/// The draw deciding the fate of the message of `step` from the robot at index `sender` to the
+/// one at index `receiver` (loss, then jitter from its mix), in a run seeded with `seed`.
+pub fn network_draw(seed: u64, step: u64, sender: usize, receiver: usize) -> u64 {
+    splitmix64(
+        splitmix64(splitmix64(seed ^ 0x4E45_5457_4F52_4B00) ^ step)
+            ^ ((sender as u64) << 32 | receiver as u64),
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -123,7 +123,7 @@ pub struct DmpcSettings {
     /// (default) or `≥ horizon`: one input per step, as the paper.
     pub pso_blocks: usize,
     /// PSO-DMPC only: seed one particle with a feedback plan towards the desired states (31)
-    /// (default true; docs/paper-map.md, "PSO seeds").
+    /// (default true; docs/paper-map.md, "PSO search space").
     pub pso_feedback_seed: bool,
     /// PSO-DMPC only: time constant (s) of the feedback seed's proportional law; > 0, default 0.1.
     pub pso_feedback_time: f64,
@@ -136,6 +136,9 @@ pub struct DmpcSettings {
     /// PSO-DMPC only: depth (m) over which the kinks of the penalties (32)–(33) are smoothed
     /// (Huber); `0`: the paper's `K δ`, default 0.05. SQP-DMPC keeps the paper's penalties.
     pub pso_penalty_smoothing: f64,
+    /// A neighbour whose freshest message is older than this many steps is no longer a
+    /// formation neighbour (only with network faults; docs/scenarios.md, `[network]`). Default 10.
+    pub message_timeout_steps: u32,
 }
 
 /// How a neighbour's assumed heading enters the desired state (31)
@@ -176,6 +179,7 @@ impl Default for DmpcSettings {
             pso_feedback_feedforward: true,
             pso_feedback_slide: 0.2,
             pso_penalty_smoothing: 0.05,
+            message_timeout_steps: 10,
         }
     }
 }

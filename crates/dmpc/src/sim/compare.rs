@@ -318,6 +318,7 @@ mod tests {
             solver_fallbacks: seed as usize,
             warnings: Vec::new(),
             control: Default::default(),
+            messages: Default::default(),
             solve_time_us: Default::default(),
             wall_time_s: 0.0,
         }

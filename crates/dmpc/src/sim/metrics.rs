@@ -133,6 +133,9 @@ pub struct Summary {
     /// Smoothness of the applied torques and peak wheel speed.
     #[serde(default)]
     pub control: ControlStats,
+    /// What the radio did (`[network]`).
+    #[serde(default)]
+    pub messages: crate::sim::network::MessageStats,
     /// The scenario's warnings from its validation: usable but questionable choices.
     #[serde(default)]
     pub warnings: Vec<String>,

@@ -8,11 +8,13 @@ pub mod compare;
 pub mod error;
 pub mod generate;
 pub mod metrics;
+pub mod network;
 pub mod paper;
 pub mod run;
 pub mod scenario;
 
 pub use error::SimError;
 pub use metrics::{ConsensusStats, ControlStats, Rms, Summary, TimingStats};
+pub use network::{MessageStats, NetworkSettings};
 pub use run::{RunRecord, build_controller, run, run_with};
 pub use scenario::{Preset, RobotSpec, Scenario, ScenarioError};

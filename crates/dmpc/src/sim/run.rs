@@ -31,6 +31,7 @@ use crate::sim::error::SimError;
 use crate::sim::metrics::{
     ControlStats, RmsAccumulator, Summary, TimingStats, consensus_error, consensus_stats,
 };
+use crate::sim::network::{MessageStats, Network};
 use crate::sim::scenario::{RobotSpec, Scenario, ScenarioError};
 use mwmr_model::{Plant, Pose, RobotModel, State, Torque, pose_error};
 use nalgebra::Vector3;
@@ -240,6 +241,7 @@ pub fn run_with(
             solver_fallbacks: 0,
             warnings,
             control: Default::default(),
+            messages: MessageStats::default(),
             solve_time_us: TimingStats::default(),
             wall_time_s: 0.0,
         },
@@ -261,6 +263,10 @@ pub fn run_with(
     let mut offsets = vec![[0.0; 2]; m];
     let mut adjacency: Vec<Vec<usize>> = vec![Vec::new(); m];
     let (r_coll, r_obs) = (scenario.dmpc.r_coll, scenario.dmpc.r_obs);
+    // The paper's network delivers everything at once; a faulty one goes through `Network`.
+    let mut network = (!scenario.network.is_perfect())
+        .then(|| Network::new(&scenario.network, &scenario.dmpc, m, seed));
+    let mut perfect = MessageStats::default();
 
     for k in 0..=steps {
         let t = k as f64 * t_s;
@@ -289,7 +295,7 @@ pub fn run_with(
         );
         // The k = 0 announcements are delivered by the positions x(0).
         if k == 0 {
-            deliver(&mut robots, &adjacency);
+            exchange(&mut robots, &adjacency, network.as_mut(), &mut perfect, 0);
         }
         if k == steps {
             break;
@@ -324,7 +330,13 @@ pub fn run_with(
         });
         // Messages sent at the end of step k, delivered by the positions x(k) (this sample's
         // graph), read at step k + 1.
-        deliver(&mut robots, &adjacency);
+        exchange(
+            &mut robots,
+            &adjacency,
+            network.as_mut(),
+            &mut perfect,
+            k as u64 + 1,
+        );
 
         record
             .torques
@@ -344,10 +356,46 @@ pub fn run_with(
     record.summary.rms = rms.rms();
     record.summary.consensus_error = consensus_stats(&record.consensus_error);
     record.summary.control = ControlStats::of(&record.torques, &record.states);
+    record.summary.messages = network.map_or(perfect, |n| n.stats);
     let mut times: Vec<f64> = record.solve_time_us.iter().flatten().copied().collect();
     record.summary.solve_time_us = TimingStats::from_samples(&mut times);
     record.summary.wall_time_s = wall.elapsed().as_secs_f64();
     Ok(record)
+}
+
+/// Sends the outboxes to the robots that hear them and fills the inboxes read at step `now`:
+/// through `network` when it has faults, else at once ([`deliver`], counted in `perfect`).
+fn exchange(
+    robots: &mut [Robot],
+    adjacency: &[Vec<usize>],
+    network: Option<&mut Network>,
+    perfect: &mut MessageStats,
+    now: u64,
+) {
+    match network {
+        Some(net) => {
+            let outboxes: Vec<AgentMessage> = robots
+                .iter_mut()
+                .map(|r| std::mem::take(&mut r.outbox))
+                .collect();
+            let refs: Vec<&AgentMessage> = outboxes.iter().collect();
+            let mut inboxes: Vec<&mut Vec<AgentMessage>> =
+                robots.iter_mut().map(|r| &mut r.inbox).collect();
+            net.exchange(now, &refs, adjacency, &mut inboxes);
+            for (r, out) in robots.iter_mut().zip(outboxes) {
+                r.outbox = out;
+            }
+        }
+        None => {
+            deliver(robots, adjacency);
+            let n: u64 = adjacency.iter().map(|a| a.len() as u64).sum();
+            perfect.sent += n;
+            perfect.delivered += n;
+            if n > 0 {
+                perfect.max_age_steps = 1;
+            }
+        }
+    }
 }
 
 /// Fills every robot's inbox with its neighbours' outboxes (neighbours in index order).

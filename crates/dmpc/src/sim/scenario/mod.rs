@@ -22,6 +22,7 @@ use crate::reference::Reference;
 use crate::settings::PidSettings;
 use crate::settings::SqpSettings;
 use crate::settings::{CompensatorSettings, ControllerKind, DmpcSettings};
+use crate::sim::network::NetworkSettings;
 use fields::{field_at, line_col, locate_field};
 use mwmr_model::{PlantSettings, RobotParams};
 use mwmr_pso::PsoOptions;
@@ -84,6 +85,8 @@ pub struct Scenario {
     pub pid: PidSettings,
     /// The double closed-loop compensator (39)–(42).
     pub compensator: CompensatorSettings,
+    /// Network faults (lost and late messages); off by default.
+    pub network: NetworkSettings,
     /// The paper's table of RMS errors this scenario reproduces (4, 7 or 10), if any; `compare`
     /// prints the paper's numbers beside ours when it is set.
     pub paper_table: Option<u32>,
@@ -108,6 +111,7 @@ impl Default for Scenario {
             sqp: SqpSettings::default(),
             pid: PidSettings::default(),
             compensator: CompensatorSettings::default(),
+            network: NetworkSettings::default(),
             paper_table: None,
         }
     }

@@ -4,6 +4,9 @@
 
 use super::error::ScenarioError;
 use super::{MAX_HORIZON, MAX_ROBOTS, MAX_STEPS, Scenario};
+
+/// Largest network delay, jitter or message timeout (steps): 25 s at the paper's t_s.
+const MAX_DELAY_STEPS: u32 = 1000;
 use crate::messages::RobotId;
 use crate::obstacle::Obstacle;
 use crate::reference::{PathSegment, Reference};
@@ -85,6 +88,25 @@ impl Scenario {
         non_negative("dmpc.pso_penalty_smoothing", d.pso_penalty_smoothing)?;
         non_negative("dmpc.terminal_weight", d.terminal_weight)?;
         positive("dmpc.detection_range", d.detection_range)?;
+        let n = &self.network;
+        if !(n.loss_probability.is_finite() && (0.0..=1.0).contains(&n.loss_probability)) {
+            return Err(ScenarioError::at_field(
+                "network.loss_probability",
+                format!("a probability in [0, 1], found {}", n.loss_probability),
+            ));
+        }
+        for (field, v) in [
+            ("network.delay_steps", n.delay_steps),
+            ("network.delay_jitter_steps", n.delay_jitter_steps),
+            ("dmpc.message_timeout_steps", d.message_timeout_steps),
+        ] {
+            if v > MAX_DELAY_STEPS {
+                return Err(ScenarioError::at_field(
+                    field,
+                    format!("at most {MAX_DELAY_STEPS} steps, found {v}"),
+                ));
+            }
+        }
         self.sqp.validate().map_err(|e| dmpc_error("sqp", &e))?;
         self.pid.validate().map_err(|e| dmpc_error("pid", &e))?;
         for (i, v) in self.compensator.k1.iter().enumerate() {
