@@ -3,6 +3,7 @@
 //!
 //! Exit codes: 0 success, 2 bad input or usage, 1 a failure during a run, 130 interrupted.
 
+mod bench_scale;
 mod generate;
 mod output;
 mod plots;
@@ -41,6 +42,8 @@ enum Command {
     Compare(CompareArgs),
     /// Write a scenario of any size (grid, line, wedge, circle or random formation) as TOML.
     Generate(generate::GenerateArgs),
+    /// PSO-DMPC's closed-loop cost against the number of robots (docs/benchmarks.md, "Scale").
+    BenchScale(bench_scale::BenchScaleArgs),
     /// Load and check a scenario without running it; print warnings.
     Validate {
         /// The scenario file (TOML, see docs/scenarios.md).
@@ -131,6 +134,7 @@ fn main() -> ExitCode {
         Command::Compare(a) => cmd_compare(&a),
         Command::Validate { scenario } => cmd_validate(&scenario),
         Command::Generate(a) => cmd_generate(&a),
+        Command::BenchScale(a) => bench_scale::bench_scale(&a).map_err(Failure::Input),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

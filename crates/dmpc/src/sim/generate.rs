@@ -182,7 +182,14 @@ impl GenerateOptions {
             ReferenceKind::Circle => "circle",
             ReferenceKind::Path => "path",
         };
-        format!("{shape}-{}-{}m-{reference}", self.robots, self.spacing)
+        let mut name = format!("{shape}-{}-{}m-{reference}", self.robots, self.spacing);
+        if self.start == StartKind::Moving {
+            name.push_str("-moving");
+        }
+        if self.obstacles > 0 {
+            name.push_str(&format!("-{}obstacles", self.obstacles));
+        }
+        name
     }
 }
 
