@@ -1,8 +1,11 @@
 //! How far is PSO's cost from SQP's on the same single-step problems?
 //!
-//! Builds 20 recorded agent-steps in Example 1-like situations (`tests/common/gap_problems.rs`),
-//! solves each with SQP-DMPC (the paper's settings: random initial guess in the torque box,
-//! `I_max = 30`) and with PSO at three budgets (50 × 5 as in the paper, 50 × 20, 100 × 50), and
+//! Builds 20 agent-steps in Example 1-like situations (`tests/common/gap_problems.rs`) and records
+//! 18 more from closed-loop runs of family scenarios (PSO-DMPC, seed 1: robots 1 and a middle one
+//! at 1, 3 and 5 s), solves each with SQP-DMPC (the paper's settings: random initial guess in the
+//! torque box, `I_max = 30`), with the bare PSO over the wheel torques at three budgets (50 × 5 as
+//! in the paper, 50 × 20, 100 × 50) and with the PSO-DMPC controller at its defaults (50 × 5 in
+//! body-frame coordinates with its seeds, the cost of its plan taken without the smoothing), and
 //! prints the costs (26) and the relative gaps as a Markdown table.
 //!
 //! `cargo run --release -p mwmr-dmpc --example optimality_gap`
@@ -20,11 +23,113 @@
 mod common;
 
 use common::gap_problems;
-use mwmr_dmpc::{Controller, DmpcSettings, Plan, Problem};
+use common::gap_problems::Case;
+use mwmr_dmpc::{Controller, DmpcSettings, Observation, Plan, Problem, PsoDmpc, SolveStats};
 use mwmr_dmpc::{SqpController, SqpSettings};
 use mwmr_model::RobotModel;
 use mwmr_pso::{Pso, PsoOptions};
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
+
+/// PSO-DMPC that records its observations at chosen steps.
+#[derive(Debug)]
+struct Recorder {
+    inner: PsoDmpc,
+    /// The paper's (unsmoothed) problem, to price the plans.
+    truth: Problem,
+    label: String,
+    steps: &'static [u64],
+    sink: Arc<Mutex<Vec<(Case, f64)>>>,
+}
+
+impl Controller for Recorder {
+    fn name(&self) -> &'static str {
+        "pso"
+    }
+
+    fn solve(&mut self, obs: &Observation<'_>, plan: &mut Plan) -> SolveStats {
+        let stats = self.inner.solve(obs, plan);
+        if self.steps.contains(&obs.step) {
+            self.truth.update(obs);
+            let u: Vec<f64> = plan
+                .controls
+                .iter()
+                .flat_map(|t| t.iter().copied())
+                .collect();
+            let in_loop = self.truth.cost(&u);
+            let case = Case {
+                label: format!("{} r{} t={:.0}s", self.label, obs.id, obs.time),
+                id: obs.id,
+                step: obs.step,
+                time: obs.time,
+                state: *obs.state,
+                offset: obs.offset,
+                reference: obs.reference.cloned(),
+                inbox: obs.inbox.to_vec(),
+                obstacles: obs.obstacles.to_vec(),
+            };
+            if let Ok(mut v) = self.sink.lock() {
+                v.push((case, in_loop));
+            }
+        }
+        stats
+    }
+}
+
+/// Agent-steps of robot 1 and a middle robot of three family scenarios, in a PSO-DMPC run, each
+/// with the true cost of the plan PSO-DMPC made there in the loop (warm-started).
+fn family_cases() -> Result<Vec<(Case, f64)>, Box<dyn std::error::Error>> {
+    let sink = Arc::new(Mutex::new(Vec::new()));
+    for name in [
+        "grid-16-1m-line",
+        "wedge-16-1.5m-obstacles",
+        "circle-4-1m-line",
+    ] {
+        let scenario = common::load_scenario(&format!("family/{name}"));
+        let middle = scenario.robots.len() / 2;
+        let make = |index: usize, spec: &mwmr_dmpc::RobotSpec, model: RobotModel| {
+            let truth = Problem::new(model.clone(), &scenario.dmpc)?;
+            let inner = PsoDmpc::new(spec.id, model, &scenario.dmpc, &scenario.pso, 1)?;
+            let steps: &'static [u64] = if index == 0 || index == middle {
+                &[40, 120, 200]
+            } else {
+                &[]
+            };
+            Ok(Box::new(Recorder {
+                inner,
+                truth,
+                label: name.to_string(),
+                steps,
+                sink: Arc::clone(&sink),
+            }) as Box<dyn Controller>)
+        };
+        let mut short = scenario.clone();
+        short.duration = 5.1;
+        mwmr_dmpc::run_with(&short, "pso", 1, &make, &mut |_, _| true)?;
+    }
+    let mut cases = sink.lock().map_err(|_| "poisoned")?.clone();
+    cases.sort_by(|a, b| a.0.label.cmp(&b.0.label));
+    Ok(cases)
+}
+
+/// The true cost (26) of the plan PSO-DMPC at its defaults returns for `obs`.
+fn pso_dmpc_cost(
+    model: &RobotModel,
+    dmpc: &DmpcSettings,
+    problem: &Problem,
+    obs: &Observation<'_>,
+    seed: u64,
+) -> Result<f64, Box<dyn std::error::Error>> {
+    let mut c = PsoDmpc::new(obs.id, model.clone(), dmpc, &PsoOptions::default(), seed)?;
+    let mut plan = Plan::default();
+    c.solve(obs, &mut plan);
+    let u: Vec<f64> = plan
+        .controls
+        .iter()
+        .flat_map(|t| t.iter().copied())
+        .collect();
+    Ok(problem.cost(&u))
+}
 
 const SEEDS: u64 = 5;
 
@@ -32,7 +137,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let model = common::model();
     let dmpc = DmpcSettings::default();
     let n = dmpc.horizon;
-    let cases = gap_problems::cases(&model, n, 20, 2024);
+    let recorded = family_cases()?;
+    let mut cases = gap_problems::cases(&model, n, 20, 2024);
+    let synthetic = cases.len();
+    cases.extend(recorded.iter().map(|(c, _)| c.clone()));
     if std::env::args().any(|a| a == "--sqp-only") {
         return sqp_only(&model, &dmpc, &cases);
     }
@@ -42,11 +150,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let budgets = [(50, 5), (50, 20), (100, 50)];
 
     println!(
-        "| # | case | J_SQP (mean of {SEEDS} starts) | J_SQP best | SQP iters | PSO 50×5 gap | PSO 50×20 gap | PSO 100×50 gap |"
+        "| # | case | J_SQP (mean of {SEEDS} starts) | J_SQP best | SQP iters | PSO 50×5 gap | PSO 50×20 gap | PSO 100×50 gap | PSO-DMPC defaults gap | PSO-DMPC in the loop gap |"
     );
-    println!("|---|---|---|---|---|---|---|---|");
-    let mut gap_sums = [0.0; 3];
-    let mut gap_max = [f64::NEG_INFINITY; 3];
+    println!("|---|---|---|---|---|---|---|---|---|---|");
+    let (mut loop_sum, mut loop_max, mut loop_n) = (0.0, f64::NEG_INFINITY, 0usize);
+    let mut gap_sums = [0.0; 4];
+    let mut gap_max = [f64::NEG_INFINITY; 4];
     let mut sqp_gap_sum = 0.0;
     let mut cold_us = Vec::new();
     let mut warm_us = Vec::new();
@@ -91,7 +200,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let sqp_mean = sqp_costs.iter().sum::<f64>() / SEEDS as f64;
         let mut best = sqp_costs.iter().copied().fold(f64::INFINITY, f64::min);
 
-        let mut pso_means = [0.0; 3];
+        let mut pso_means = [0.0; 4];
+        let mut sum = 0.0;
+        for seed in 0..SEEDS {
+            let cost = pso_dmpc_cost(&model, &dmpc, &problem, &obs, seed)?;
+            sum += cost;
+            best = best.min(cost);
+        }
+        pso_means[3] = sum / SEEDS as f64;
+        let in_loop = c.checked_sub(synthetic).map(|r| recorded[r].1);
+        if let Some(j) = in_loop {
+            best = best.min(j);
+        }
         for (b, &(particles, iterations)) in budgets.iter().enumerate() {
             let options = PsoOptions {
                 particles,
@@ -115,13 +235,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         let gap = |j: f64| (j - best) / best.abs().max(1e-12);
         let gaps: Vec<f64> = pso_means.iter().map(|&j| gap(j)).collect();
-        for b in 0..3 {
+        for b in 0..4 {
             gap_sums[b] += gaps[b];
             gap_max[b] = gap_max[b].max(gaps[b]);
         }
         sqp_gap_sum += gap(sqp_mean);
         println!(
-            "| {} | {} | {:.4e} | {:.4e} | {:.1} | {:+.2}% | {:+.2}% | {:+.2}% |",
+            "| {} | {} | {:.4e} | {:.4e} | {:.1} | {:+.2}% | {:+.2}% | {:+.2}% | {:+.2}% | {} |",
             c + 1,
             case.label,
             sqp_mean,
@@ -130,7 +250,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             100.0 * gaps[0],
             100.0 * gaps[1],
             100.0 * gaps[2],
+            100.0 * gaps[3],
+            in_loop.map_or("—".to_string(), |j| format!("{:+.2}%", 100.0 * gap(j))),
         );
+        if let Some(j) = in_loop {
+            loop_sum += gap(j);
+            loop_max = loop_max.max(gap(j));
+            loop_n += 1;
+        }
     }
     let k = cases.len() as f64;
     println!();
@@ -148,6 +275,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             100.0 * gap_max[b]
         );
     }
+    println!(
+        "- PSO-DMPC at its defaults: mean gap {:+.2}%, max {:+.2}%",
+        100.0 * gap_sums[3] / k,
+        100.0 * gap_max[3]
+    );
+    println!(
+        "- PSO-DMPC in the loop (warm-started; the {loop_n} recorded problems): mean gap {:+.2}%, max {:+.2}%",
+        100.0 * loop_sum / loop_n.max(1) as f64,
+        100.0 * loop_max
+    );
     let stats = |v: &mut Vec<f64>| {
         v.sort_by(f64::total_cmp);
         (

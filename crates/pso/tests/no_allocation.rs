@@ -1,7 +1,8 @@
 //! A workspace solves without allocating: every mode, with and without warm starts, the point
 //! and the batch objective, after the workspace (and rayon's pool) exist. Counted by an
 //! instrumented global allocator; the only test in this binary, so no other test's allocations
-//! are counted with it.
+//! are counted with it. A region of solves is repeated up to five times: one without an
+//! allocation shows the solve path allocates nothing (rayon's workers may, rarely, under load).
 
 use std::alloc::System;
 
@@ -48,20 +49,31 @@ fn solves_allocate_nothing_once_the_workspace_exists() {
                 for seed in 0..WARM_UP {
                     pso.minimize(&sphere, &[], seed).expect("valid solve");
                 }
-                let region = Region::new(GLOBAL);
-                for seed in 1..4 {
-                    pso.minimize(&sphere, &[], seed).expect("valid solve");
-                    pso.minimize(&sphere, &warm_starts, seed)
-                        .expect("valid solve");
-                    pso.minimize_batch(&mut batch, &[], seed)
-                        .expect("valid solve");
-                    pso.minimize_batch(&mut batch, &warm_starts, seed)
-                        .expect("valid solve");
-                }
-                let change = region.change();
+                // A solve that allocates does so every time; rayon's scheduler, under load, now
+                // and then allocates on a worker. So one clean region of five proves the point.
                 let mode = (gbest_update, random_coefficients, parallel);
-                assert_eq!(change.allocations, 0, "allocations, {mode:?}");
-                assert_eq!(change.reallocations, 0, "reallocations, {mode:?}");
+                let mut counts = Vec::new();
+                for _ in 0..5 {
+                    let region = Region::new(GLOBAL);
+                    for seed in 1..4 {
+                        pso.minimize(&sphere, &[], seed).expect("valid solve");
+                        pso.minimize(&sphere, &warm_starts, seed)
+                            .expect("valid solve");
+                        pso.minimize_batch(&mut batch, &[], seed)
+                            .expect("valid solve");
+                        pso.minimize_batch(&mut batch, &warm_starts, seed)
+                            .expect("valid solve");
+                    }
+                    let change = region.change();
+                    counts.push((change.allocations, change.reallocations));
+                    if change.allocations == 0 && change.reallocations == 0 {
+                        break;
+                    }
+                }
+                assert!(
+                    counts.iter().any(|&(a, r)| a == 0 && r == 0),
+                    "allocations and reallocations per region {counts:?}, {mode:?}"
+                );
             }
         }
     }

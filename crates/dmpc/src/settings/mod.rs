@@ -136,6 +136,9 @@ pub struct DmpcSettings {
     /// PSO-DMPC only: depth (m) over which the kinks of the penalties (32)–(33) are smoothed
     /// (Huber); `0`: the paper's `K δ`, default 0.05. SQP-DMPC keeps the paper's penalties.
     pub pso_penalty_smoothing: f64,
+    /// PSO-DMPC only: after the swarm, try three points between the warm start and its best
+    /// and keep the lowest (default true; docs/paper-map.md, "PSO search space").
+    pub pso_line_search: bool,
     /// A neighbour whose freshest message is older than this many steps is no longer a
     /// formation neighbour (only with network faults; docs/scenarios.md, `[network]`). Default 10.
     pub message_timeout_steps: u32,
@@ -179,6 +182,7 @@ impl Default for DmpcSettings {
             pso_feedback_feedforward: true,
             pso_feedback_slide: 0.2,
             pso_penalty_smoothing: 0.05,
+            pso_line_search: true,
             message_timeout_steps: 10,
         }
     }

@@ -14,7 +14,9 @@
 //! so a solve never returns anything worse than continuing the previous plan. Off gives the
 //! paper's Algorithm 2 (every particle drawn at random in the box). **Feedback seed**
 //! ([`DmpcSettings::pso_feedback_seed`], default on): one more particle is the plan of a
-//! proportional law towards the desired states (31) ([`feedback`]).
+//! proportional law towards the desired states (31) ([`feedback`]). **Line search**
+//! ([`DmpcSettings::pso_line_search`], default on): three points between the warm start and the
+//! swarm's best, the lowest kept, which damps the swarm's step-to-step noise in the commands.
 //!
 //! **Seeding**: every solve's randomness comes from [`crate::seed::pso_solve_seed`]`(run seed, robot id, step)`,
 //! a SplitMix64 mix, so a run is bit-identical whatever the number of threads and the order in
@@ -57,6 +59,8 @@ pub struct PsoDmpc {
     /// A torque sequence (`4·N_p`).
     scratch: Vec<f64>,
     bounds: (f64, f64),
+    /// Try points between the warm start and the swarm's best ([`DmpcSettings::pso_line_search`]).
+    line_search: bool,
 }
 
 impl PsoDmpc {
@@ -141,6 +145,7 @@ impl PsoDmpc {
             seeds: [vec![0.0; zdim], vec![0.0; zdim]],
             scratch: vec![0.0; dim],
             bounds: (lo, hi),
+            line_search: dmpc.pso_line_search,
         })
     }
 
@@ -203,12 +208,23 @@ impl Controller for PsoDmpc {
         };
         match result {
             Ok(solution) if solution.best_cost.is_finite() => {
-                let evaluations = solution.evaluations;
-                let cost = solution.best_cost;
+                let mut evaluations = solution.evaluations;
+                let mut cost = solution.best_cost;
                 if basis.literal {
                     self.previous.copy_from_slice(&solution.best_position);
                 } else {
                     basis.expand(problem.model(), &solution.best_position, &mut self.previous);
+                }
+                if self.line_search && use_warm {
+                    let (c, n) = line_search(
+                        problem,
+                        &self.shifted,
+                        &mut self.previous,
+                        cost,
+                        &mut self.scratch,
+                    );
+                    cost = c;
+                    evaluations += n;
                 }
                 self.has_previous = true;
                 Self::write_plan(&self.problem, &self.previous, plan);
@@ -237,6 +253,34 @@ impl Controller for PsoDmpc {
             }
         }
     }
+}
+
+/// The points `w + α (b − w)`, `α` = ¼, ½, ¾, between the warm start `w` and the swarm's best
+/// `b` (cost `best`): the lowest replaces `b`. Returns its cost and the evaluations made.
+fn line_search(
+    problem: &Problem,
+    warm: &[f64],
+    b: &mut [f64],
+    best: f64,
+    scratch: &mut [f64],
+) -> (f64, usize) {
+    let (mut cost, mut alpha) = (best, 1.0);
+    for a in [0.25, 0.5, 0.75] {
+        for (t, (p, w)) in scratch.iter_mut().zip(b.iter().zip(warm)) {
+            *t = w + a * (p - w);
+        }
+        let c = problem.cost(scratch);
+        if c < cost {
+            cost = c;
+            alpha = a;
+        }
+    }
+    if alpha < 1.0 {
+        for (p, w) in b.iter_mut().zip(warm) {
+            *p = w + alpha * (*p - w);
+        }
+    }
+    (cost, 3)
 }
 
 /// A torque sequence as swarm coordinates: itself for the paper's literal coordinates, else its

@@ -47,6 +47,7 @@ impl Preset {
                 d.pso_blocks = 0;
                 d.pso_feedback_seed = false;
                 d.pso_penalty_smoothing = 0.0;
+                d.pso_line_search = false;
                 scenario.pso.gbest_update = GbestUpdate::Sequential;
                 scenario.pso.parallel = false;
                 scenario.compensator.k1 = [-1e3; 3];
