@@ -5,11 +5,11 @@ use std::str::FromStr;
 use mwmr_dmpc::ControllerKind;
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
-use pyo3::types::PyString;
+use pyo3::types::{PyInt, PyString};
 
 use crate::convert::json_to_py;
 use crate::errors::Kind;
-use crate::run::{detached, scenario_arg};
+use crate::run::{detached, scenario_arg, seed_arg};
 
 /// Controller names: one string or an iterable of strings.
 fn controllers_arg(controllers: &Bound<'_, PyAny>) -> PyResult<Vec<ControllerKind>> {
@@ -38,7 +38,8 @@ fn controllers_arg(controllers: &Bound<'_, PyAny>) -> PyResult<Vec<ControllerKin
 /// Seeds: a count `n` (the scenario's seed and the next `n − 1`, as the command line's
 /// `--seeds`) or an iterable of seeds.
 fn seeds_arg(seeds: &Bound<'_, PyAny>, first: u64) -> PyResult<Vec<u64>> {
-    let list: Vec<u64> = if let Ok(n) = seeds.extract::<u64>() {
+    let list: Vec<u64> = if seeds.is_instance_of::<PyInt>() {
+        let n = seed_arg(seeds, "seeds")?;
         (0..n).map(|k| first.wrapping_add(k)).collect()
     } else {
         seeds
@@ -46,7 +47,7 @@ fn seeds_arg(seeds: &Bound<'_, PyAny>, first: u64) -> PyResult<Vec<u64>> {
             .map_err(|_| {
                 PyTypeError::new_err("`seeds` must be a count or an iterable of non-negative ints")
             })?
-            .map(|s| s.and_then(|s| s.extract::<u64>()))
+            .map(|s| s.and_then(|s| seed_arg(&s, "seeds")))
             .collect::<PyResult<_>>()?
     };
     if list.is_empty() {

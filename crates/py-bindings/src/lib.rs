@@ -27,6 +27,7 @@ fn _mwmr(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<model::PyRobotModel>()?;
     m.add_class::<optimize::PsoResult>()?;
     m.add_function(wrap_pyfunction!(run::run, m)?)?;
+    m.add_function(wrap_pyfunction!(run::check_seed, m)?)?;
     m.add_function(wrap_pyfunction!(compare::compare, m)?)?;
     m.add_function(wrap_pyfunction!(optimize::pso_minimize, m)?)?;
     Ok(())

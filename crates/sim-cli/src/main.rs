@@ -58,7 +58,7 @@ struct RunArgs {
     /// Seed of every random draw (default: the scenario's `seed`).
     #[arg(long)]
     seed: Option<u64>,
-    /// Write summary.json, CSV time series and SVG plots into this directory.
+    /// Write summary.json, CSV time series, SVG plots and animation.html into this directory.
     #[arg(long)]
     out: Option<PathBuf>,
     /// Print the summary as one JSON object instead of text.
@@ -232,6 +232,9 @@ fn cmd_run(a: &RunArgs) -> Result<(), Failure> {
                 .collect();
             println!("wrote {} files to {}", written.len(), dir.display());
             println!("  plots (SVG): {}", plots.join(", "));
+            if written.contains(&"animation.html") {
+                println!("  animation: animation.html (open it in a browser)");
+            }
         }
     }
     Ok(())

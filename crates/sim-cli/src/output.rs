@@ -1,4 +1,5 @@
-//! Output files of `run --out` and `compare --out`.
+//! Output files of `run --out` (summary, CSV series, SVG plots, the HTML animation) and
+//! `compare --out`.
 //!
 //! Every file is built whole in memory after the run has completed, written to a hidden
 //! temporary name in the output directory and renamed into place, so an interrupted or failed
@@ -6,6 +7,7 @@
 
 use anyhow::{Context, Result};
 use mwmr_dmpc::Scenario;
+use mwmr_dmpc::sim::animation::animation_html;
 use mwmr_dmpc::sim::compare::Comparison;
 use mwmr_dmpc::sim::run::RunRecord;
 use std::path::Path;
@@ -133,6 +135,12 @@ pub fn write_run(dir: &Path, scenario: &Scenario, record: &RunRecord) -> Result<
     for (name, svg) in crate::plots::all(scenario, record)? {
         files.push((name, svg.into_bytes()));
     }
+    files.push((
+        "animation.html",
+        animation_html(scenario, record)
+            .context("building the animation")?
+            .into_bytes(),
+    ));
 
     std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     for (name, bytes) in &files {

@@ -163,6 +163,7 @@ fn out_writes_every_file_and_no_temporaries() {
         "consensus.svg",
         "speeds.svg",
         "clearances.svg",
+        "animation.html",
     ] {
         let path = dir.join(f);
         let meta = std::fs::metadata(&path).unwrap_or_else(|e| panic!("{f}: {e}"));

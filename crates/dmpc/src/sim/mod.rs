@@ -4,6 +4,7 @@
 //! It depends on the controller library and never the reverse: a controller knows nothing of
 //! scenario files or of the run loop.
 
+pub mod animation;
 pub mod compare;
 pub mod error;
 pub mod generate;

@@ -9,6 +9,8 @@ matplotlib: ``pip install mwmr[plot]``), imported only when used.
 >>> s.duration = 2.0                                     # doctest: +SKIP
 >>> r = mwmr.run(s, seed=1)                              # doctest: +SKIP
 >>> r.poses.shape, r.summary["rms"]                      # doctest: +SKIP
+>>> r.to_html("run.html")                                # doctest: +SKIP
+>>> mwmr.sweep(s, seeds=range(4), grid={"pso.particles": [50, 100]})  # doctest: +SKIP
 """
 
 from __future__ import annotations
@@ -29,6 +31,7 @@ from mwmr._mwmr import (
     pso_minimize,
     run,
 )
+from mwmr.sweep import SweepResult, sweep
 
 if TYPE_CHECKING:  # at runtime `plot` is imported on first use (see __getattr__ below)
     from mwmr import plot as plot
@@ -43,10 +46,12 @@ __all__ = [
     "Scenario",
     "ScenarioError",
     "Section",
+    "SweepResult",
     "compare",
     "plot",
     "pso_minimize",
     "run",
+    "sweep",
 ]
 
 

@@ -1,6 +1,7 @@
 """Type stubs of the native module ``mwmr._mwmr`` (kept honest by ``mypy.stubtest``)."""
 
 import os
+import pathlib
 from typing import Any, Callable, Iterable, Mapping, Union, final
 
 import numpy as np
@@ -9,7 +10,7 @@ import numpy.typing as npt
 _Array = npt.NDArray[np.float64]
 _ArrayLike = npt.ArrayLike
 _Path = Union[str, os.PathLike[str]]
-_Progress = Callable[[int, int], object]
+_Progress = Union[bool, Callable[[int, int], object]]
 
 class MwmrError(Exception):
     """Base class of every error raised by mwmr itself."""
@@ -122,6 +123,8 @@ class Run:
     def consensus_error(self) -> _Array: ...
     @property
     def solve_time_us(self) -> _Array: ...
+    def to_html(self, path: _Path) -> pathlib.Path: ...
+    def _repr_html_(self) -> str: ...
 
 @final
 class RobotModel:
@@ -190,6 +193,7 @@ def run(
     *,
     progress: _Progress | None = None,
 ) -> Run: ...
+def _check_seed(value: int, name: str) -> int: ...
 def compare(
     scenario: Scenario | _Path,
     controllers: str | Iterable[str] | None = None,
