@@ -43,7 +43,7 @@ def test_bad_compare_arguments() -> None:
         mwmr.compare(s, controllers=["pso", "mpc"])
     with pytest.raises(mwmr.ScenarioError, match="empty"):
         mwmr.compare(s, seeds=[])
-    with pytest.raises(OverflowError):  # a seed is an unsigned 64-bit integer
+    with pytest.raises(ValueError, match="invalid value .-1. for .seeds?."):  # u64, as the CLI
         mwmr.compare(s, seeds=[-1])
     with pytest.raises(TypeError):
         mwmr.compare(s, seeds=["one"])  # type: ignore[list-item]

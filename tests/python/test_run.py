@@ -157,7 +157,7 @@ def test_an_exception_in_progress_stops_the_run() -> None:
 def test_an_unknown_controller_is_a_scenario_error() -> None:
     with pytest.raises(mwmr.ScenarioError, match="unknown controller"):
         mwmr.run(short(EXAMPLES[0]), controller="lqr")
-    with pytest.raises(OverflowError):  # a seed is an unsigned 64-bit integer
+    with pytest.raises(ValueError, match="invalid value .-1. for .seeds?."):  # u64, as the CLI
         mwmr.run(short(EXAMPLES[0]), seed=-1)
     with pytest.raises(TypeError):
         mwmr.run(short(EXAMPLES[0]), seed="one")  # type: ignore[arg-type]

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import concurrent.futures
 import io
+import multiprocessing
 from typing import Any
 
 import pytest
@@ -73,10 +74,20 @@ def test_a_process_pool_gives_the_serial_records() -> None:
     s = short()
     kwargs: dict[str, Any] = dict(controllers="pid", seeds=2, progress=False)
     serial = mwmr.sweep(s, **kwargs)
-    with concurrent.futures.ProcessPoolExecutor(max_workers=2) as pool:
+    spawn = multiprocessing.get_context("spawn")
+    with concurrent.futures.ProcessPoolExecutor(max_workers=2, mp_context=spawn) as pool:
         pooled = mwmr.sweep(s, executor=pool, **kwargs)
     assert comparable(pooled) == comparable(serial)
     assert [r["seed"] for r in serial] == [s.seed, s.seed + 1]
+
+
+def test_a_forking_process_pool_is_refused_before_it_hangs() -> None:
+    fork = multiprocessing.get_context("fork")
+    with concurrent.futures.ProcessPoolExecutor(max_workers=1, mp_context=fork) as pool:
+        with pytest.raises(ValueError, match="spawn"):
+            mwmr.sweep(short(), executor=pool, progress=False)
+    with pytest.raises(TypeError, match="submit"):
+        mwmr.sweep(short(), executor=object(), progress=False)  # type: ignore[arg-type]
 
 
 def test_a_failing_run_is_a_record_and_the_others_are_kept() -> None:

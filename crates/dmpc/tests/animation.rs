@@ -66,7 +66,10 @@ fn frames_poses_and_final_statistics_match_the_record() {
     let record = run(&s, ControllerKind::Pid, 1, &mut |_, _| true).expect("runs");
     let html = animation_html(&s, &record).expect("an animation");
     assert!(html.starts_with("<!DOCTYPE html>"));
-    assert!(html.contains("window.mwmrPlayer"), "the player's script is inline");
+    assert!(
+        html.contains("window.mwmrPlayer"),
+        "the player's script is inline"
+    );
     assert!(!html.contains("{{"), "every template marker is filled");
     let p = payload(&html);
 
@@ -101,12 +104,21 @@ fn frames_poses_and_final_statistics_match_the_record() {
     for (got, want) in last[..3].iter().zip([sum.rms.x, sum.rms.y, sum.rms.theta]) {
         assert_eq!(*got, want as f32);
     }
-    let min_last = record.distances[52].iter().copied().fold(f64::INFINITY, f64::min);
+    let min_last = record.distances[52]
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min);
     assert_eq!(last[3], min_last as f32);
-    assert_eq!(Some(f64::from(last[4])), sum.min_robot_distance.map(|d| f64::from(d as f32)));
+    assert_eq!(
+        Some(f64::from(last[4])),
+        sum.min_robot_distance.map(|d| f64::from(d as f32))
+    );
     assert_eq!(last[5], sum.safety_violations as f32);
     assert_eq!(p["r_coll"].as_f64(), Some(s.dmpc.r_coll));
-    assert_eq!(p["obstacles"].as_array().map(Vec::len), Some(s.obstacles.len()));
+    assert_eq!(
+        p["obstacles"].as_array().map(Vec::len),
+        Some(s.obstacles.len())
+    );
 }
 
 #[test]
@@ -114,7 +126,10 @@ fn a_ring_is_red_in_the_frame_after_each_violation() {
     // Two robots 0.3 m apart (R_coll = 0.45 m), the follower's slot 1 m away: it leaves.
     let mut s = short_example(1, 2.0);
     s.obstacles.clear();
-    s.robots = vec![robot(1, [0.0, 0.0], 0.0, true), robot(2, [0.3, 0.0], 0.0, false)];
+    s.robots = vec![
+        robot(1, [0.0, 0.0], 0.0, true),
+        robot(2, [0.3, 0.0], 0.0, false),
+    ];
     s.formation = mwmr_dmpc::Formation {
         offsets: vec![[-0.5, 0.0], [0.5, 0.0]],
         changes: vec![],
@@ -125,12 +140,23 @@ fn a_ring_is_red_in_the_frame_after_each_violation() {
         heading: 0.0,
     });
     let record = run(&s, ControllerKind::Pid, 1, &mut |_, _| true).expect("runs");
-    let close: Vec<bool> = record.distances.iter().map(|d| d[0] < s.dmpc.r_coll).collect();
-    assert!(close[0] && !close[close.len() - 1], "the pair starts close and parts");
+    let close: Vec<bool> = record
+        .distances
+        .iter()
+        .map(|d| d[0] < s.dmpc.r_coll)
+        .collect();
+    assert!(
+        close[0] && !close[close.len() - 1],
+        "the pair starts close and parts"
+    );
     let options = AnimationOptions {
         frame_interval: 0.1,
     };
-    let p = payload(&Animation::new(&s, &record, &options).expect("an animation").to_html());
+    let p = payload(
+        &Animation::new(&s, &record, &options)
+            .expect("an animation")
+            .to_html(),
+    );
     let flags = decode(p["flags"].as_str().expect("flags"));
     // A frame every 4 samples: frame f covers samples (4(f − 1), 4f].
     for f in 0..flags.len() / 2 {
@@ -152,8 +178,14 @@ fn the_last_frame_is_the_last_sample_whatever_the_interval() {
     let s = short_example(2, 1.0);
     let record = run(&s, ControllerKind::Pid, 1, &mut |_, _| true).expect("runs");
     for (interval, frames) in [(0.025, 41), (0.07, 15), (0.3, 5), (10.0, 2)] {
-        let a = Animation::new(&s, &record, &AnimationOptions { frame_interval: interval })
-            .expect("an animation");
+        let a = Animation::new(
+            &s,
+            &record,
+            &AnimationOptions {
+                frame_interval: interval,
+            },
+        )
+        .expect("an animation");
         // stride round(interval / 0.025): 1, 3 (0..=39 and 40), 12 (0..=36 and 40), 400.
         assert_eq!(a.frames(), frames, "interval {interval}");
     }
@@ -164,8 +196,14 @@ fn bad_options_and_foreign_records_are_errors() {
     let s = short_example(1, 0.5);
     let record = run(&s, ControllerKind::Pid, 1, &mut |_, _| true).expect("runs");
     for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
-        let e = Animation::new(&s, &record, &AnimationOptions { frame_interval: bad })
-            .expect_err("rejected");
+        let e = Animation::new(
+            &s,
+            &record,
+            &AnimationOptions {
+                frame_interval: bad,
+            },
+        )
+        .expect_err("rejected");
         assert!(matches!(e, SimError::Scenario(_)));
         assert!(e.to_string().contains("frame_interval"), "{e}");
     }
@@ -184,7 +222,11 @@ fn a_name_cannot_break_out_of_the_page() {
     s.name = "</script><script>alert(1)</script>{{DATA}}".to_owned();
     let record = run(&s, ControllerKind::Pid, 1, &mut |_, _| true).expect("runs");
     let html = animation_html(&s, &record).expect("an animation");
-    assert_eq!(html.matches("<script").count(), 2, "the data and the player only");
+    assert_eq!(
+        html.matches("<script").count(),
+        2,
+        "the data and the player only"
+    );
     assert_eq!(p_name(&html), s.name);
 }
 

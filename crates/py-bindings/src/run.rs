@@ -56,9 +56,7 @@ pub(crate) fn seed_arg(value: &Bound<'_, PyAny>, name: &str) -> PyResult<u64> {
         // The same parse, so the same reason, as the command line's.
         return match text.parse::<u64>() {
             Ok(seed) => Ok(seed),
-            Err(e) => Err(Kind::Scenario.err(format!(
-                "invalid value '{text}' for '{name}': {e}"
-            ))),
+            Err(e) => Err(Kind::Scenario.err(format!("invalid value '{text}' for '{name}': {e}"))),
         };
     }
     Err(PyTypeError::new_err(format!(

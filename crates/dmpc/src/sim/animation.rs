@@ -341,7 +341,12 @@ fn bounds(
     frames: &[usize],
     reference: &[f64],
 ) -> [f64; 4] {
-    let mut b = [f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY];
+    let mut b = [
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    ];
     let mut add = |x: f64, y: f64, margin: f64| {
         if x.is_finite() && y.is_finite() {
             b[0] = b[0].min(x - margin);
@@ -386,14 +391,11 @@ fn fill(template: &str, parts: &[(&str, &str)]) -> String {
     let mut out = String::with_capacity(template.len() + extra);
     let mut rest = template;
     for (marker, value) in parts {
-        match rest.find(marker) {
-            Some(i) => {
-                out.push_str(&rest[..i]);
-                out.push_str(value);
-                rest = &rest[i + marker.len()..];
-            }
-            // Every marker is in the template (a test checks it); a missing one is left out.
-            None => {}
+        // Every marker is in the template (a test checks it); a missing one is left out.
+        if let Some(i) = rest.find(marker) {
+            out.push_str(&rest[..i]);
+            out.push_str(value);
+            rest = &rest[i + marker.len()..];
         }
     }
     out.push_str(rest);

@@ -224,6 +224,7 @@ __all__ = [
     "Scenario",
     "ScenarioError",
     "Section",
+    "_check_seed",
     "compare",
     "pso_minimize",
     "run",

@@ -6,6 +6,7 @@ bar redrawn on stderr with a carriage return (which terminals and notebooks both
 
 from __future__ import annotations
 
+import importlib
 import sys
 import time
 from typing import IO, Any, Optional
@@ -26,7 +27,8 @@ class Progress:
         self._closed = False
         if file is None:
             try:
-                from tqdm.auto import tqdm
+                # Imported by name: tqdm is optional and its stubs are a separate package.
+                tqdm = importlib.import_module("tqdm.auto").tqdm
             except ImportError:
                 pass
             else:

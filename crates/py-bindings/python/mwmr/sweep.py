@@ -14,16 +14,15 @@ fields ``solve_time_us`` and ``wall_time_s``).
 
 from __future__ import annotations
 
+import concurrent.futures
+import importlib
 import itertools
 import queue
 from collections.abc import Iterable, Iterator, Mapping, Sequence
-from typing import TYPE_CHECKING, Any, Callable, Optional, Protocol, Union, overload
+from typing import Any, Callable, Optional, Protocol, Union, overload
 
 from mwmr._mwmr import Scenario, ScenarioError, _check_seed, run
 from mwmr._progress import Progress
-
-if TYPE_CHECKING:
-    import pandas
 
 __all__ = ["Executor", "SweepResult", "sweep"]
 
@@ -100,11 +99,12 @@ class SweepResult(Sequence[Record]):
         """The records of the runs that failed."""
         return [r for r in self._records if r.get("error") is not None]
 
-    def to_pandas(self) -> pandas.DataFrame:
+    def to_pandas(self) -> Any:
         """The records as a ``pandas.DataFrame``, one row per run; nested summary values become
         dotted columns (``rms.x``, ``consensus_error.mean``). Needs pandas."""
         try:
-            import pandas as pd
+            # Imported by name: pandas is optional and its stubs are a separate package.
+            pd = importlib.import_module("pandas")
         except ImportError as e:  # pragma: no cover - depends on the environment
             raise ImportError("SweepResult.to_pandas needs pandas: pip install pandas") from e
         rows = [_flatten(r) for r in self._records]
@@ -167,6 +167,23 @@ def _check_grid(scenario: Scenario, grid: Mapping[str, Sequence[Any]]) -> dict[s
     return out
 
 
+def _check_executor(executor: object) -> None:
+    """Rejects a process pool that forks: the child inherits the parent's thread pool (rayon's,
+    which runs the robots in parallel) without its threads, and its first run waits forever."""
+    if isinstance(executor, concurrent.futures.ProcessPoolExecutor):
+        context = getattr(executor, "_mp_context", None)
+        if context is not None and context.get_start_method() == "fork":
+            raise ValueError(
+                "executor: a ProcessPoolExecutor that forks its workers would hang (a forked "
+                "worker has the parent's thread pool without its threads); make it with "
+                "mp_context=multiprocessing.get_context('spawn') or 'forkserver'"
+            )
+    if not callable(getattr(executor, "submit", None)):
+        raise TypeError(
+            f"executor must have a submit(fn, *args) method, found {type(executor).__name__}"
+        )
+
+
 def sweep(
     scenario: Union[Scenario, str, Any],
     controllers: Union[str, Iterable[str]] = ("pso",),
@@ -184,13 +201,17 @@ def sweep(
     ``"pso.particles"``, ``"dmpc.horizon"``, ``"robots[0].position"``) to lists of values; a
     path that names no setting raises ``ValueError`` naming it. ``executor`` is anything with
     ``submit(fn, *args)`` returning a future with ``result()``: ``None`` runs serially here, a
-    ``concurrent.futures.ProcessPoolExecutor`` or a ``dask.distributed.Client`` spreads the runs.
+    ``concurrent.futures.ProcessPoolExecutor`` (with a ``"spawn"`` or ``"forkserver"``
+    context: a forking pool is refused, its workers would hang) or a
+    ``dask.distributed.Client`` spreads the runs.
     ``progress=True`` shows a bar of the runs done (tqdm's when installed); a callable gets
     ``(done, total)``.
 
     A run that fails (a combination the scenario rejects, an error in a worker) is a record with
     its ``error``; the other runs are kept. Returns a :class:`SweepResult`.
     """
+    if executor is not None:
+        _check_executor(executor)
     if not isinstance(scenario, Scenario):
         scenario = Scenario.load(scenario)
     kinds = [controllers] if isinstance(controllers, str) else list(controllers)
