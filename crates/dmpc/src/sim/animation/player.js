@@ -172,7 +172,7 @@
     const label = (v) => String(+v.toFixed(6));
     for (let x = Math.ceil(xa / step) * step; x <= xb; x += step) ctx.fillText(label(x), sx(x) + 2, H - 3);
     for (let y = Math.ceil(ya / step) * step; y <= yb; y += step) ctx.fillText(label(y), 2, sy(y) - 2);
-    ctx.fillText("m", W - 12, H - 3);
+    ctx.fillText("m", W - 12, 12);
   }
 
   function drawReference() {
