@@ -211,6 +211,11 @@ def test_rings_turn_red_on_a_violation_and_keys_play_and_step(
     assert page.js("mwmrPlayer.isPlaying()")
     page.page.keyboard.press("Space")
     assert not page.js("mwmrPlayer.isPlaying()")
+    # After a click on the play button, space pauses (it does not press the button again).
+    page.page.click("#mwmr-play")
+    assert page.js("mwmrPlayer.isPlaying()")
+    page.page.keyboard.press("Space")
+    assert not page.js("mwmrPlayer.isPlaying()")
     page.js("mwmrPlayer.seek(0)")
     page.page.keyboard.press("ArrowRight")
     times = page.js("mwmrPlayer.frameTimes()")

@@ -476,6 +476,14 @@
     fit();
     draw();
   });
+  // Controls give the focus back after use, so that space and the arrows reach the player
+  // instead of pressing a button again or moving the slider twice.
+  for (const c of document.querySelectorAll("#mwmr-player button, #mwmr-player input")) {
+    c.addEventListener("change", () => c.blur());
+    c.addEventListener("click", () => {
+      if (c.tagName === "BUTTON") c.blur();
+    });
+  }
   document.addEventListener("keydown", (e) => {
     if (e.target && e.target.tagName === "SELECT") return;
     if (e.key === " ") {
