@@ -115,10 +115,12 @@ pub(crate) fn detached<T: Send>(
         None => (None, false),
     };
     let result = detached_with(py, progress.as_ref(), work);
-    if let (Some(bar), true) = (&progress, ours) {
-        bar.bind(py).call_method0("close")?;
-    }
-    result
+    // Our bar is closed whatever the outcome; the run's own error comes first.
+    let closed = match (&progress, ours) {
+        (Some(bar), true) => bar.bind(py).call_method0("close").map(drop),
+        _ => Ok(()),
+    };
+    result.and_then(|value| closed.map(|()| value))
 }
 
 fn detached_with<T: Send>(

@@ -219,7 +219,8 @@ def sweep(
         raise ScenarioError("`controllers` is empty: expected at least one of pso, sqp, pid")
     for c in kinds:
         if c not in ("pso", "sqp", "pid"):
-            raise ScenarioError(f"unknown controller `{c}`: expected pso, sqp or pid")
+            # The command line's message (mwmr_dmpc's ControllerKind).
+            raise ScenarioError(f"unknown controller `{c}`: expected one of pso, sqp, pid")
     seed_list = _seeds(seeds, scenario.seed)
     checked = _check_grid(scenario, grid or {})
     toml = scenario.to_toml()
