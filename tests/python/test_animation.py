@@ -137,13 +137,13 @@ def _check_page(browser: Any, run: mwmr.Run, name: str, tmp_path: Path) -> Page:
     assert page.js("mwmrPlayer.time()") == pytest.approx(run.time[-1], abs=1e-6)
     st = page.js("mwmrPlayer.stats()")
     rms = run.summary["rms"]
-    for axis in ("x", "y", "theta"):
-        assert st["rms"][axis] == pytest.approx(rms[axis], rel=1e-5, abs=1e-7)
+    # Stored as float64, summed in the run's order: the summary's values exactly.
+    assert st["rms"] == rms
     if run.summary["min_robot_distance"] is None:
         assert st["minDistanceSoFar"] is None
     else:
-        assert st["minDistanceSoFar"] == pytest.approx(run.summary["min_robot_distance"], rel=1e-5)
-        assert st["minDistance"] == pytest.approx(float(run.distances[-1].min()), rel=1e-5)
+        assert st["minDistanceSoFar"] == run.summary["min_robot_distance"]
+        assert st["minDistance"] == float(run.distances[-1].min())
     assert st["violations"] == run.summary["safety_violations"]
 
     OUT.mkdir(parents=True, exist_ok=True)

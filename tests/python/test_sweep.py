@@ -151,6 +151,12 @@ def test_run_with_progress_true_draws_a_bar_and_changes_nothing(
     assert f"{s.steps}/{s.steps}" in err
 
 
+def test_compare_with_progress_true_draws_a_bar(capsys: pytest.CaptureFixture[str]) -> None:
+    s = short()
+    mwmr.compare(s, controllers="pid", seeds=1, progress=True)
+    assert f"{s.steps}/{s.steps}" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize("seed", [-1, 2**64])
 def test_a_seed_out_of_range_is_a_value_error_with_the_cli_message(seed: int) -> None:
     with pytest.raises(ValueError, match=f"invalid value '{seed}' for 'seed'"):

@@ -3,7 +3,8 @@
 //! statistics of the last frame equal the run's summary; records of another scenario and bad
 //! options are errors.
 
-// The page stores each value `as f32`: bitwise equality with the same conversion is the contract.
+// The page stores poses `as f32` and statistics as `f64`: bitwise equality with the same
+// conversion is the contract.
 #![allow(clippy::float_cmp)]
 
 mod common;
@@ -35,6 +36,13 @@ fn decode(text: &str) -> Vec<u8> {
         out.extend_from_slice(&bytes[1..data.len()]);
     }
     out
+}
+
+fn doubles(text: &str) -> Vec<f64> {
+    decode(text)
+        .chunks_exact(8)
+        .map(|b| f64::from_le_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]]))
+        .collect()
 }
 
 fn floats(text: &str) -> Vec<f32> {
@@ -98,22 +106,20 @@ fn frames_poses_and_final_statistics_match_the_record() {
             assert_eq!(slots[(f * m + i) * 2 + 1], d.y as f32);
         }
     }
-    let stats = floats(p["stats"].as_str().expect("stats"));
+    // The statistics of the last frame are the summary's, bit for bit (the same sums in the
+    // same order).
+    let stats = doubles(p["stats"].as_str().expect("stats"));
+    assert_eq!(stats.len(), samples.len() * 6);
     let last = &stats[stats.len() - 6..];
     let sum = &record.summary;
-    for (got, want) in last[..3].iter().zip([sum.rms.x, sum.rms.y, sum.rms.theta]) {
-        assert_eq!(*got, want as f32);
-    }
+    assert_eq!(last[..3], [sum.rms.x, sum.rms.y, sum.rms.theta]);
     let min_last = record.distances[52]
         .iter()
         .copied()
         .fold(f64::INFINITY, f64::min);
-    assert_eq!(last[3], min_last as f32);
-    assert_eq!(
-        Some(f64::from(last[4])),
-        sum.min_robot_distance.map(|d| f64::from(d as f32))
-    );
-    assert_eq!(last[5], sum.safety_violations as f32);
+    assert_eq!(last[3], min_last);
+    assert_eq!(Some(last[4]), sum.min_robot_distance);
+    assert_eq!(last[5], sum.safety_violations as f64);
     assert_eq!(p["r_coll"].as_f64(), Some(s.dmpc.r_coll));
     assert_eq!(
         p["obstacles"].as_array().map(Vec::len),
@@ -167,9 +173,9 @@ fn a_ring_is_red_in_the_frame_after_each_violation() {
             assert_eq!(flags[f * 2 + i] & 2, 0, "no obstacles");
         }
     }
-    let stats = floats(p["stats"].as_str().expect("stats"));
+    let stats = doubles(p["stats"].as_str().expect("stats"));
     let counted = close.iter().filter(|&&c| c).count();
-    assert_eq!(stats[stats.len() - 1], counted as f32);
+    assert_eq!(stats[stats.len() - 1], counted as f64);
     assert_eq!(counted, record.summary.safety_violations);
 }
 

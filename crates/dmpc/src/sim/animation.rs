@@ -4,7 +4,8 @@
 //!
 //! The recorded states are decimated to a display rate ([`AnimationOptions::frame_interval`],
 //! 0.05 s of simulated time by default, i.e. 20 frames per simulated second) and stored as
-//! little-endian `f32` typed arrays in base64; the player interpolates between frames. What the
+//! little-endian `f32` typed arrays in base64 (the statistics as `f64`); the player
+//! interpolates between frames. What the
 //! player shows beside the picture comes from every recorded sample, not only the frames:
 //! - the RMS (52) so far, over all robots and samples up to the frame;
 //! - the smallest robot distance at the frame and so far;
@@ -90,12 +91,12 @@ struct Payload<'a> {
     /// base64 `u8` `[frames][robots]`: bit 0 a robot closer than `R_coll`, bit 1 an obstacle
     /// closer than `R_obs`, at any sample since the previous frame.
     flags: String,
-    /// base64 `f32` `[frames][rms x, rms y, rms θ, min distance now, min distance so far,
-    /// violations so far]` (`NaN` for a distance without pairs).
+    /// base64 `f64` `[frames][rms x, rms y, rms θ, min distance now, min distance so far,
+    /// violations so far]` (`NaN` for a distance without pairs): exact, and few.
     stats: String,
 }
 
-/// Number of `f32` per frame in `stats`.
+/// Number of `f64` per frame in `stats`.
 const STATS: usize = 6;
 
 fn rounded(v: f64, decimals: i32) -> f64 {
@@ -195,7 +196,7 @@ impl Animation {
         let mut poses = Vec::with_capacity(frames * m * 3 * 4);
         let mut slots = Vec::with_capacity(frames * m * 2 * 4);
         let mut flags = vec![0u8; frames * m];
-        let mut stats = Vec::with_capacity(frames * STATS * 4);
+        let mut stats = Vec::with_capacity(frames * STATS * 8);
         let mut rms = RmsAccumulator::default();
         let mut min_so_far = f64::INFINITY;
         let mut violations = 0usize;
@@ -248,7 +249,7 @@ impl Animation {
                 finite_or_nan(min_so_far),
                 violations as f64,
             ] {
-                stats.extend_from_slice(&(v as f32).to_le_bytes());
+                stats.extend_from_slice(&v.to_le_bytes());
             }
         }
 

@@ -11,10 +11,14 @@
     for (let i = 0; i < s.length; i++) u[i] = s.charCodeAt(i);
     return u;
   }
-  // The arrays are little-endian f32, the byte order of every browser's platform.
+  // The arrays are little-endian, the byte order of every browser's platform.
   function floats(b64) {
     const u = bytes(b64);
     return new Float32Array(u.buffer, 0, u.length >> 2);
+  }
+  function doubles(b64) {
+    const u = bytes(b64);
+    return new Float64Array(u.buffer, 0, u.length >> 3);
   }
 
   const M = D.robots;
@@ -23,7 +27,7 @@
   const poses = floats(D.poses); // [F][M][3]
   const slots = floats(D.slots); // [F][M][2]
   const flags = bytes(D.flags); // [F][M]
-  const stats = floats(D.stats); // [F][6]
+  const stats = doubles(D.stats); // [F][6]
   const STATS = 6;
   const duration = D.duration;
   const frameDt = F > 1 ? (T[F - 1] - T[0]) / (F - 1) : 1;
