@@ -64,7 +64,7 @@ struct RunArgs {
     /// Apply a preset over the file's settings (`paper`: the paper as printed; docs/scenarios.md).
     #[arg(long)]
     preset: Option<Preset>,
-    /// Write summary.json, CSV time series and SVG plots into this directory.
+    /// Write summary.json, CSV time series, SVG plots and animation.html into this directory.
     #[arg(long)]
     out: Option<PathBuf>,
     /// Print the summary as one JSON object instead of text.
@@ -261,6 +261,9 @@ fn cmd_run(a: &RunArgs) -> Result<(), Failure> {
                 .collect();
             println!("wrote {} files to {}", written.len(), dir.display());
             println!("  plots (SVG): {}", plots.join(", "));
+            if written.contains(&"animation.html") {
+                println!("  animation: animation.html (open it in a browser)");
+            }
         }
     }
     Ok(())
