@@ -143,7 +143,7 @@ def _check_page(browser: Any, run: mwmr.Run, name: str, tmp_path: Path) -> Page:
         assert st["minDistanceSoFar"] is None
     else:
         assert st["minDistanceSoFar"] == run.summary["min_robot_distance"]
-        assert st["minDistance"] == float(run.distances[-1].min())
+        assert st["minDistance"] == float(run.nearest[-1].min())
     assert st["violations"] == run.summary["safety_violations"]
 
     OUT.mkdir(parents=True, exist_ok=True)
@@ -194,7 +194,7 @@ def test_rings_turn_red_on_a_violation_and_keys_play_and_step(
     browser: Any, tmp_path: Path
 ) -> None:
     run = mwmr.run(_close_pair(), controller="pid")
-    assert run.distances[0, 0] < run.scenario.dmpc.r_coll
+    assert run.nearest[0, 0] < run.scenario.dmpc.r_coll
     page = _check_page(browser, run, "violation", tmp_path)
     page.js("mwmrPlayer.seek(0)")
     assert page.js("mwmrPlayer.state(0)")["violation"]

@@ -65,7 +65,6 @@ def test_arrays_have_the_documented_shapes(path: Path) -> None:
     s = short(path)
     r = mwmr.run(s)
     n, m = s.steps, len(s.robots)
-    p = m * (m - 1) // 2
     shapes = {
         "time": (n + 1,),
         "poses": (n + 1, m, 3),
@@ -74,7 +73,8 @@ def test_arrays_have_the_documented_shapes(path: Path) -> None:
         "desired_poses": (n + 1, m, 3),
         "errors": (n + 1, m, 3),
         "velocities": (n + 1, m, 3),
-        "distances": (n + 1, p),
+        "nearest": (n + 1, m),
+        "close_pairs": (n + 1,),
         "clearances": (n + 1, m),
         "consensus_error": (n + 1,),
         "solve_time_us": (n, m),
@@ -86,7 +86,6 @@ def test_arrays_have_the_documented_shapes(path: Path) -> None:
         assert a.shape == shape, name
     assert r.steps == n
     assert r.robot_ids == [robot["id"] for robot in s.robots]
-    assert r.pairs == [(i, j) for i in range(m) for j in range(i + 1, m)]
     assert r.obstacles == s.obstacles
     assert r.scenario == s
     # Independent facts: t_k = k t_s; the initial poses are the scenario's; the distances are
@@ -95,10 +94,15 @@ def test_arrays_have_the_documented_shapes(path: Path) -> None:
     for i, robot in enumerate(s.robots):
         np.testing.assert_allclose(r.poses[0, i, :2], robot["position"])
         assert r.poses[0, i, 2] == pytest.approx(robot["heading"])
-    for k, (i, j) in enumerate(r.pairs):
-        d = np.linalg.norm(r.poses[:, i, :2] - r.poses[:, j, :2], axis=1)
-        np.testing.assert_allclose(r.distances[:, k], d, rtol=1e-12, atol=1e-12)
-    assert r.summary["min_robot_distance"] == pytest.approx(r.distances.min())
+    # Brute force over every pair: the nearest within R_det and the close pairs.
+    diff = r.poses[:, :, None, :2] - r.poses[:, None, :, :2]
+    d = np.linalg.norm(diff, axis=-1)
+    d[:, np.arange(m), np.arange(m)] = np.inf
+    d[d > s.dmpc.detection_range] = np.inf
+    np.testing.assert_allclose(r.nearest, d.min(axis=2), rtol=1e-12, atol=1e-12)
+    upper = np.triu(d < s.dmpc.r_coll, k=1).sum(axis=(1, 2))
+    np.testing.assert_array_equal(r.close_pairs, upper)
+    assert r.summary["min_robot_distance"] == pytest.approx(r.nearest.min())
     limit = s.robot.torque_max
     assert np.all(np.abs(r.torques) <= limit + 1e-12)
 

@@ -113,7 +113,7 @@ fn frames_poses_and_final_statistics_match_the_record() {
     let last = &stats[stats.len() - 6..];
     let sum = &record.summary;
     assert_eq!(last[..3], [sum.rms.x, sum.rms.y, sum.rms.theta]);
-    let min_last = record.distances[52]
+    let min_last = record.nearest[52]
         .iter()
         .copied()
         .fold(f64::INFINITY, f64::min);
@@ -147,7 +147,7 @@ fn a_ring_is_red_in_the_frame_after_each_violation() {
     });
     let record = run(&s, ControllerKind::Pid, 1, &mut |_, _| true).expect("runs");
     let close: Vec<bool> = record
-        .distances
+        .nearest
         .iter()
         .map(|d| d[0] < s.dmpc.r_coll)
         .collect();

@@ -49,7 +49,6 @@ fn record_shapes_follow_the_api() {
     let rec = run(&s, ControllerKind::Pso, 0, &mut |_, _| true).expect("valid");
     let n = 10;
     assert_eq!(rec.summary.steps, n);
-    assert_eq!(rec.pairs, vec![(0, 1), (0, 2), (1, 2)]);
     assert_eq!(rec.time.len(), n + 1);
     assert_eq!(rec.states.len(), n + 1);
     assert_eq!(rec.torques.len(), n);
@@ -57,14 +56,17 @@ fn record_shapes_follow_the_api() {
     assert_eq!(rec.errors.len(), n + 1);
     assert_eq!(rec.velocities.len(), n + 1);
     assert_eq!(rec.errors[n].len(), 3);
-    assert_eq!(rec.distances.len(), n + 1);
-    assert_eq!(rec.distances[0].len(), 3);
+    assert_eq!(rec.nearest.len(), n + 1);
+    assert_eq!(rec.nearest[0].len(), 3);
+    assert_eq!(rec.close_pairs, vec![0; n + 1]);
     assert_eq!(rec.clearances[0], vec![f64::INFINITY; 3]);
     assert_eq!(rec.consensus_error.len(), n + 1);
     assert_eq!(rec.solve_time_us.len(), n);
     assert_eq!(rec.summary.min_obstacle_clearance, None);
-    // Initial distances are the spec's: 1 m, √2 m, 1 m.
-    approx::assert_relative_eq!(rec.distances[0][1], 2f64.sqrt(), epsilon = 1e-12);
+    // Initial nearest distances from the spec: 1 m for each (robot 2 is 1 m from 1 and from 3).
+    for d in &rec.nearest[0] {
+        approx::assert_relative_eq!(*d, 1.0, epsilon = 1e-12);
+    }
     let json = serde_json::to_value(&rec.summary).expect("serialisable");
     for key in [
         "scenario",

@@ -173,7 +173,7 @@ fn detached_with<T: Send>(
 }
 
 /// The record of one closed-loop run: NumPy arrays over time (``steps + 1`` samples, or
-/// ``steps`` for per-step quantities), robots and pairs, and the summary figures.
+/// ``steps`` for per-step quantities) and robots, and the summary figures.
 ///
 /// :meth:`to_html` writes an animation of the run (one self-contained HTML page, as
 /// ``mwmr-sim run --out`` writes ``animation.html``); in Jupyter a ``Run`` shows it inline.
@@ -198,9 +198,6 @@ pub(crate) struct PyRun {
     /// Robot ids, in scenario order (the robot axis of every array).
     #[pyo3(get)]
     robot_ids: Vec<u32>,
-    /// Robot-index pairs ``(i, j)``, ``i < j``, in order (0, 1), (0, 2), ... (the pair axis).
-    #[pyo3(get)]
-    pairs: Vec<(usize, usize)>,
     /// The obstacles, as dicts (as :attr:`Scenario.obstacles`).
     #[pyo3(get)]
     obstacles: Py<PyAny>,
@@ -227,9 +224,13 @@ pub(crate) struct PyRun {
     /// World-frame velocities ``(vx, vy, omega)`` (m/s, rad/s), shape ``(steps + 1, robots, 3)``.
     #[pyo3(get)]
     velocities: Py<PyAny>,
-    /// Distances of the robot pairs (m), shape ``(steps + 1, pairs)``.
+    /// Distance from each robot to its nearest neighbour within ``R_det`` (m; ``inf`` with
+    /// none), shape ``(steps + 1, robots)``.
     #[pyo3(get)]
-    distances: Py<PyAny>,
+    nearest: Py<PyAny>,
+    /// Number of robot pairs closer than ``R_coll`` at each sample, shape ``(steps + 1,)``.
+    #[pyo3(get)]
+    close_pairs: Py<PyAny>,
     /// Smallest clearance of each robot to an obstacle surface (m; ``inf`` without obstacles),
     /// shape ``(steps + 1, robots)``.
     #[pyo3(get)]
@@ -304,7 +305,6 @@ pub(crate) fn record_to_run(
     let robots = record.robot_ids.len();
     let samples = record.time.len();
     let steps = record.torques.len();
-    let pairs = record.pairs.len();
     let summary = serde_json::to_value(&record.summary)
         .map_err(|e| Kind::Mwmr.err(format!("cannot write the summary: {e}")))?;
     let poses = flat(&record.states, 3, |s, o| {
@@ -319,7 +319,8 @@ pub(crate) fn record_to_run(
     let velocities = flat(&record.velocities, 3, |v, o| {
         o.extend_from_slice(v.as_slice())
     });
-    let distances = flat(&record.distances, 1, |d, o| o.push(*d));
+    let nearest = flat(&record.nearest, 1, |d, o| o.push(*d));
+    let close: Vec<f64> = record.close_pairs.iter().map(|&c| c as f64).collect();
     let clearances = flat(&record.clearances, 1, |d, o| o.push(*d));
     let solve = flat(&record.solve_time_us, 1, |d, o| o.push(*d));
     let obstacles = obstacles(py, &scenario)?.unbind();
@@ -332,7 +333,6 @@ pub(crate) fn record_to_run(
         seed: record.summary.seed,
         steps,
         robot_ids: record.robot_ids,
-        pairs: record.pairs,
         obstacles,
         time: array(py, record.time, &[samples])?.unbind(),
         poses: array(py, poses, &[samples, robots, 3])?.unbind(),
@@ -341,7 +341,8 @@ pub(crate) fn record_to_run(
         desired_poses: array(py, desired, &[samples, robots, 3])?.unbind(),
         errors: array(py, errors, &[samples, robots, 3])?.unbind(),
         velocities: array(py, velocities, &[samples, robots, 3])?.unbind(),
-        distances: array(py, distances, &[samples, pairs])?.unbind(),
+        nearest: array(py, nearest, &[samples, robots])?.unbind(),
+        close_pairs: array(py, close, &[samples])?.unbind(),
         clearances: array(py, clearances, &[samples, robots])?.unbind(),
         consensus_error: array(py, record.consensus_error, &[samples])?.unbind(),
         solve_time_us: array(py, solve, &[steps, robots])?.unbind(),

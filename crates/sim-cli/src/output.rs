@@ -52,6 +52,7 @@ pub fn write_run(dir: &Path, scenario: &Scenario, record: &RunRecord) -> Result<
     let header: Vec<String> = [
         "step", "time", "robot", "x", "y", "theta", "vx", "vy", "omega", "q1", "q2", "q3", "q4",
         "tau1", "tau2", "tau3", "tau4", "x_d", "y_d", "theta_d", "e_x", "e_y", "e_theta",
+        "nearest",
     ]
     .iter()
     .map(|s| (*s).to_owned())
@@ -78,27 +79,13 @@ pub fn write_run(dir: &Path, scenario: &Scenario, record: &RunRecord) -> Result<
             }
             row.extend([d.x, d.y, d.z].map(num));
             row.extend([e.x, e.y, e.z].map(num));
+            // Empty when no robot is within R_det.
+            let near = record.nearest.get(k).and_then(|r| r.get(i)).copied();
+            row.push(near.filter(|d| d.is_finite()).map(num).unwrap_or_default());
             rows.push(row);
         }
     }
     files.push(("robots.csv", csv_bytes(&header, rows.into_iter())?));
-
-    // Pairwise distances.
-    let mut header = vec!["step".to_owned(), "time".to_owned()];
-    header.extend(
-        record
-            .pairs
-            .iter()
-            .map(|&(i, j)| format!("d_{}_{}", ids[i], ids[j])),
-    );
-    let rows = record.time.iter().enumerate().map(|(k, t)| {
-        let mut row = vec![k.to_string(), num(*t)];
-        if let Some(d) = record.distances.get(k) {
-            row.extend(d.iter().map(|v| num(*v)));
-        }
-        row
-    });
-    files.push(("distances.csv", csv_bytes(&header, rows)?));
 
     // Obstacle clearances.
     if !scenario.obstacles.is_empty() {

@@ -1,5 +1,5 @@
 //! SVG plots of a run, after the paper's Figures 7–21: trajectories with obstacles and
-//! formation snapshots, inter-robot distances, x/y/θ tracking errors, consensus error, speeds.
+//! formation snapshots, each robot's distance to its nearest neighbour, x/y/θ tracking errors, consensus error, speeds.
 
 use anyhow::{Result, anyhow};
 use mwmr_dmpc::sim::run::RunRecord;
@@ -257,11 +257,40 @@ fn time_panels(
     Ok(out)
 }
 
+/// Above this many robots a per-robot plot shows the spread over robots instead of one line each.
+const MAX_ROBOT_SERIES: usize = 12;
+
+/// The minimum, median and maximum over `m` robots of `f(k, i)` at each of `samples` samples
+/// (non-finite values left out), named for the legend.
+fn spread(m: usize, samples: usize, f: &dyn Fn(usize, usize) -> f64) -> Vec<Series> {
+    let mut lo = Vec::with_capacity(samples);
+    let mut mid = Vec::with_capacity(samples);
+    let mut hi = Vec::with_capacity(samples);
+    let mut row = Vec::with_capacity(m);
+    for k in 0..samples {
+        row.clear();
+        row.extend((0..m).map(|i| f(k, i)).filter(|v| v.is_finite()));
+        row.sort_by(f64::total_cmp);
+        let at = |q: usize| row.get(q).copied().unwrap_or(f64::NAN);
+        lo.push(at(0));
+        mid.push(at(row.len() / 2));
+        hi.push(at(row.len().saturating_sub(1)));
+    }
+    vec![
+        (format!("min over {m} robots"), lo),
+        ("median".to_owned(), mid),
+        (format!("max over {m} robots"), hi),
+    ]
+}
+
 /// Every plot: `(file name, SVG text)`.
 pub fn all(scenario: &Scenario, r: &RunRecord) -> Result<Vec<(&'static str, String)>> {
     let ids = &r.robot_ids;
     let head = format!("{} — {}", r.summary.scenario, r.summary.controller);
     let per_robot = |f: &dyn Fn(usize, usize) -> f64| -> Vec<Series> {
+        if ids.len() > MAX_ROBOT_SERIES {
+            return spread(ids.len(), r.time.len(), f);
+        }
         ids.iter()
             .enumerate()
             .map(|(i, id)| {
@@ -284,27 +313,21 @@ pub fn all(scenario: &Scenario, r: &RunRecord) -> Result<Vec<(&'static str, Stri
         })
     };
     let mut files = vec![("trajectories.svg", trajectories(scenario, r)?)];
-    let pairs: Vec<Series> = r
-        .pairs
-        .iter()
-        .enumerate()
-        .map(|(p, &(i, j))| {
-            (
-                format!("{}–{}", ids[i], ids[j]),
-                r.distances
-                    .iter()
-                    .map(|d| d.get(p).copied().unwrap_or(nan))
-                    .collect(),
-            )
-        })
-        .collect();
-    if !pairs.is_empty() {
+    let nearest = per_robot(&|k, i| {
+        r.nearest
+            .get(k)
+            .and_then(|x| x.get(i))
+            .copied()
+            .filter(|d| d.is_finite())
+            .unwrap_or(nan)
+    });
+    if ids.len() > 1 {
         files.push((
             "distances.svg",
             time_panels(
-                &format!("{head}: distances between robots"),
+                &format!("{head}: distance to the nearest robot"),
                 &r.time,
-                &[("distance (m)".to_owned(), pairs)],
+                &[("distance (m)".to_owned(), nearest)],
                 Some((scenario.dmpc.r_coll, "R_coll")),
             )?,
         ));

@@ -154,7 +154,6 @@ fn out_writes_every_file_and_no_temporaries() {
     for f in [
         "summary.json",
         "robots.csv",
-        "distances.csv",
         "clearances.csv",
         "consensus.csv",
         "trajectories.svg",
@@ -182,10 +181,12 @@ fn out_writes_every_file_and_no_temporaries() {
         header.starts_with("step,time,robot,x,y,theta,vx,vy,omega"),
         "{header}"
     );
+    assert!(header.ends_with(",e_theta,nearest"), "{header}");
+    // Robot 1's nearest neighbour at t = 0: robots 2 and 3 start at (−0.6, ±0.5), √0.61 m away.
+    let first: Vec<&str> = csv.lines().nth(1).expect("a row").split(',').collect();
+    let near: f64 = first.last().expect("nearest").parse().expect("a number");
+    assert!((near - 0.61f64.sqrt()).abs() < 1e-12, "{near}");
     assert_eq!(lines.count(), 41 * 3);
-    // Pairs (1,2), (1,3), (2,3).
-    let d = std::fs::read_to_string(dir.join("distances.csv")).expect("csv");
-    assert!(d.starts_with("step,time,d_1_2,d_1_3,d_2_3"), "{d}");
     let svg = std::fs::read_to_string(dir.join("trajectories.svg")).expect("svg");
     assert!(svg.starts_with("<svg") || svg.contains("<svg"));
 }

@@ -172,12 +172,10 @@ impl Animation {
             && rows_ok(m, samples, &record.desired)
             && rows_ok(m, samples, &record.errors)
             && rows_ok(m, samples, &record.clearances)
-            && rows_ok(record.pairs.len(), samples, &record.distances))
+            && rows_ok(m, samples, &record.nearest)
+            && record.close_pairs.len() == samples)
         {
             return Err(mismatch("series of different lengths"));
-        }
-        if record.pairs.iter().any(|&(i, j)| i >= m || j >= m) {
-            return Err(mismatch("a pair of robots out of range"));
         }
 
         let stride = if t_s.is_finite() && t_s > 0.0 {
@@ -210,14 +208,13 @@ impl Animation {
                     rms.add([e.x, e.y, e.z]);
                 }
                 min_now = f64::INFINITY;
-                for (&(i, j), &d) in record.pairs.iter().zip(&record.distances[k]) {
+                for (i, &d) in record.nearest[k].iter().enumerate() {
                     min_now = min_now.min(d);
                     if d < r_coll {
-                        violations += 1;
                         frame_flags[i] |= 1;
-                        frame_flags[j] |= 1;
                     }
                 }
+                violations += record.close_pairs[k];
                 min_so_far = min_so_far.min(min_now);
                 if has_obstacles {
                     for (i, &c) in record.clearances[k].iter().enumerate() {

@@ -46,8 +46,6 @@ pub struct RunRecord {
     pub summary: Summary,
     /// Robot ids in scenario order.
     pub robot_ids: Vec<RobotId>,
-    /// Robot-index pairs `(i, j)`, `i < j`, in order (0,1), (0,2), …, (1,2), ….
-    pub pairs: Vec<(usize, usize)>,
     /// Sample times `t_k` (s), `[N_t + 1]`.
     pub time: Vec<f64>,
     /// True states, `[N_t + 1][M]`.
@@ -63,8 +61,11 @@ pub struct RunRecord {
     /// World-frame velocities `(v_x, v_y, ω)` (m/s, rad/s) from the wheel speeds (1),
     /// `[N_t + 1][M]`.
     pub velocities: Vec<Vec<Vector3<f64>>>,
-    /// Pair distances (m), `[N_t + 1][pairs]`.
-    pub distances: Vec<Vec<f64>>,
+    /// Distance from each robot to its nearest neighbour within `R_det` (m; `+∞` with none),
+    /// `[N_t + 1][M]`: memory linear in the number of robots.
+    pub nearest: Vec<Vec<f64>>,
+    /// Number of robot pairs closer than `R_coll` at each sample, `[N_t + 1]`.
+    pub close_pairs: Vec<usize>,
     /// Smallest clearance to an obstacle surface (m; `+∞` without obstacles), `[N_t + 1][M]`.
     pub clearances: Vec<Vec<f64>>,
     /// Consensus error (53) (m²), `[N_t + 1]`.
@@ -223,9 +224,6 @@ pub fn run_with(
         });
     }
 
-    let pairs: Vec<(usize, usize)> = (0..m)
-        .flat_map(|i| (i + 1..m).map(move |j| (i, j)))
-        .collect();
     let mut record = RunRecord {
         summary: Summary {
             scenario: scenario.name.clone(),
@@ -246,14 +244,14 @@ pub fn run_with(
             wall_time_s: 0.0,
         },
         robot_ids: scenario.robots.iter().map(|r| r.id).collect(),
-        pairs,
         time: Vec::with_capacity(steps + 1),
         states: Vec::with_capacity(steps + 1),
         torques: Vec::with_capacity(steps),
         desired: Vec::with_capacity(steps + 1),
         errors: Vec::with_capacity(steps + 1),
         velocities: Vec::with_capacity(steps + 1),
-        distances: Vec::with_capacity(steps + 1),
+        nearest: Vec::with_capacity(steps + 1),
+        close_pairs: Vec::with_capacity(steps + 1),
         clearances: Vec::with_capacity(steps + 1),
         consensus_error: Vec::with_capacity(steps + 1),
         solve_time_us: Vec::with_capacity(steps),
@@ -451,17 +449,29 @@ fn record_sample(
         }
         clearances.push(min_c);
     }
-    let mut distances = Vec::with_capacity(record.pairs.len());
-    for &(i, j) in &record.pairs {
-        let d = ((positions[i][0] - positions[j][0]).powi(2)
-            + (positions[i][1] - positions[j][1]).powi(2))
-        .sqrt();
-        if d < r_coll {
-            record.summary.safety_violations += 1;
+    // Pairs within R_det (validation keeps R_coll below it), each counted once (i < j).
+    let mut nearest = vec![f64::INFINITY; robots.len()];
+    let mut close = 0;
+    for (i, heard) in adjacency.iter().enumerate() {
+        for &j in heard {
+            let d = ((positions[i][0] - positions[j][0]).powi(2)
+                + (positions[i][1] - positions[j][1]).powi(2))
+            .sqrt();
+            nearest[i] = nearest[i].min(d);
+            if i < j && d < r_coll {
+                close += 1;
+            }
         }
+    }
+    record.summary.safety_violations += close;
+    if let Some(d) = nearest
+        .iter()
+        .copied()
+        .reduce(f64::min)
+        .filter(|d| d.is_finite())
+    {
         let best = record.summary.min_robot_distance.map_or(d, |v| v.min(d));
         record.summary.min_robot_distance = Some(best);
-        distances.push(d);
     }
     record.time.push(t);
     record.states.push(robots.iter().map(|r| r.state).collect());
@@ -474,7 +484,8 @@ fn record_sample(
             .collect(),
     );
     record.clearances.push(clearances);
-    record.distances.push(distances);
+    record.nearest.push(nearest);
+    record.close_pairs.push(close);
     record
         .consensus_error
         .push(consensus_error(positions, offsets, |i| {

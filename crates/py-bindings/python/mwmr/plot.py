@@ -7,7 +7,8 @@ function returns the figure it drew on.
 
 - :func:`trajectories` — paths of the robots and of their targets, obstacles with the safety
   margin, and formation snapshots (Figures 5, 10, 14).
-- :func:`distances` — distances between robot pairs against the safe distance (Figures 7, 12).
+- :func:`distances` — each robot's distance to its nearest neighbour against the safe distance
+  (Figures 7, 12).
 - :func:`tracking_errors` — ``x``, ``y``, ``θ`` errors of each robot (Figures 6, 11, 15).
 - :func:`consensus_error` — the position consensus error (53) (Figures 8, 13, 16).
 - :func:`clearances` — each robot's clearance to the nearest obstacle surface.
@@ -122,17 +123,30 @@ def trajectories(
 
 
 def distances(run: Run, ax: Axes | None = None) -> Figure:
-    """Distance of every robot pair over time, with the safe distance ``R_coll``."""
+    """Each robot's distance to its nearest neighbour over time, with the safe distance
+    ``R_coll``; above 12 robots the minimum, median and maximum over the robots."""
     fig, ax = _axes(ax, figsize=(6.5, 3.5))
-    for p, (i, j) in enumerate(run.pairs):
-        ax.plot(run.time, run.distances[:, p], label=f"{run.robot_ids[i]}–{run.robot_ids[j]}")
+    near = np.where(np.isfinite(run.nearest), run.nearest, np.nan)
+    m = near.shape[1]
+    if m > 12:
+        with np.errstate(all="ignore"):
+            spread = (
+                (np.nanmin, f"min over {m} robots"),
+                (np.nanmedian, "median"),
+                (np.nanmax, f"max over {m} robots"),
+            )
+            for q, label in spread:
+                ax.plot(run.time, q(near, axis=1), label=label)
+    else:
+        for i, rid in enumerate(run.robot_ids):
+            ax.plot(run.time, near[:, i], label=f"MWMR-{rid}")
     r_coll = _setting(run, "dmpc.r_coll", float("nan"))
     if math.isfinite(r_coll):
         ax.axhline(r_coll, color="r", linestyle=":", label="$R_{coll}$")
     ax.set_xlabel("t (s)")
     ax.set_ylabel("distance (m)")
-    ax.set_title("distances between robots")
-    if run.pairs:
+    ax.set_title("distance to the nearest robot")
+    if m > 1:
         ax.legend(fontsize=7, ncol=2)
     return fig
 

@@ -123,7 +123,7 @@ pub const MAX_STEPS: f64 = 4.0e6;
 /// Largest accepted prediction horizon `N_p`.
 pub const MAX_HORIZON: usize = 1000;
 /// Largest accepted number of robots.
-pub const MAX_ROBOTS: usize = 1000;
+pub const MAX_ROBOTS: usize = 10_000;
 
 impl Scenario {
     /// Parses and validates a scenario from TOML `text`; `origin` (a file name) is used in error

@@ -88,6 +88,16 @@ impl Scenario {
         non_negative("dmpc.pso_penalty_smoothing", d.pso_penalty_smoothing)?;
         non_negative("dmpc.terminal_weight", d.terminal_weight)?;
         positive("dmpc.detection_range", d.detection_range)?;
+        if d.detection_range <= d.r_coll + d.safety_margin {
+            return Err(ScenarioError::at_field(
+                "dmpc.detection_range",
+                format!(
+                    "more than dmpc.r_coll + dmpc.safety_margin = {} m (robots must hear each other before they are too close), found {}",
+                    d.r_coll + d.safety_margin,
+                    d.detection_range
+                ),
+            ));
+        }
         let n = &self.network;
         if !(n.loss_probability.is_finite() && (0.0..=1.0).contains(&n.loss_probability)) {
             return Err(ScenarioError::at_field(
