@@ -171,3 +171,23 @@ def test_generate_rejects_bad_options_naming_them() -> None:
     with pytest.raises(TypeError, match="robot"):
         mwmr.Scenario.generate(robot=4)
     assert mwmr.Scenario.generate(start="moving").robots[0]["velocity"] != [0.0, 0.0]
+
+
+def test_the_paper_preset_applies_its_values_and_later_changes_win() -> None:
+    s = mwmr.Scenario.load(EXAMPLES[0])
+    assert s.preset is None
+    assert s.dmpc.reference_relay_gain == 10.0
+    s.preset = "paper"
+    assert s.preset == "paper"
+    assert s.dmpc.leader_gain == 1.0
+    assert s.dmpc.reference_relay_gain == 0.0
+    assert s.dmpc.neighbour_heading == "trajectory"
+    assert s.compensator.k1 == [-1000.0, -1000.0, -1000.0]
+    t = mwmr.Scenario.load(EXAMPLES[0])
+    t.update({"preset": "paper", "dmpc.leader_gain": 3.0})
+    assert t.dmpc.leader_gain == 3.0
+    assert t.dmpc.safety_margin == 0.0
+    # It reads back the same from TOML.
+    assert mwmr.Scenario.from_toml(s.to_toml(), "p.toml") == s
+    with pytest.raises(mwmr.ScenarioError, match="preset"):
+        s.preset = "papr"

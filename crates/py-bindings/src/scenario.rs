@@ -11,6 +11,7 @@
 
 use std::path::PathBuf;
 
+use mwmr_dmpc::Preset;
 use mwmr_dmpc::Scenario;
 use mwmr_dmpc::sim::scenario::{FieldPath, FieldPathError};
 use pyo3::exceptions::{PyAttributeError, PyKeyError, PyTypeError};
@@ -122,7 +123,21 @@ impl PyScenario {
     /// Applies `changes` (path, value) to a copy of the tree and replaces the scenario with the
     /// result if it reads back and validates.
     fn apply(&mut self, changes: Vec<(String, serde_json::Value)>) -> PyResult<()> {
-        let mut tree = self.tree()?;
+        // A preset named here is applied first, over the current settings (it overwrites them);
+        // the other changes come after it. An unknown name is left to the validation's error.
+        let preset = changes.iter().find_map(|(path, value)| {
+            (path == "preset").then(|| value.as_str().and_then(|v| v.parse::<Preset>().ok()))?
+        });
+        let mut tree = match preset {
+            Some(p) => {
+                let mut base = self.inner.clone();
+                p.apply(&mut base);
+                Value::try_from(&base).map_err(|e| {
+                    Kind::Scenario.err(format!("cannot write the scenario as TOML: {e}"))
+                })?
+            }
+            None => self.tree()?,
+        };
         for (path, value) in changes {
             parse_path(&path)?
                 .set(&mut tree, json_to_toml(value))
@@ -328,6 +343,18 @@ impl PyScenario {
         self.set_value("seed", value)
     }
 
+    /// The preset named by the scenario (``"paper"``: the paper as printed), or ``None``.
+    /// Setting one applies its values over the current settings (docs/scenarios.md, "Presets").
+    #[getter]
+    fn preset(&self) -> Option<String> {
+        self.inner.preset.map(|p| p.as_str().to_owned())
+    }
+
+    #[setter]
+    fn set_preset(&mut self, value: &Bound<'_, PyAny>) -> PyResult<()> {
+        self.set_value("preset", value)
+    }
+
     /// Controller used by :func:`run` when none is given: ``"pso"``, ``"sqp"`` or ``"pid"``.
     #[getter]
     fn controller(&self) -> String {
@@ -379,6 +406,7 @@ impl PyScenario {
             "copy",
             "steps",
             "obstacles",
+            "preset",
         ] {
             names.push(extra.to_owned());
         }
