@@ -116,3 +116,10 @@ def test_bad_bounds_and_options_raise_pso_error() -> None:
         mwmr.pso_minimize(42, [0.0], [1.0])  # type: ignore[arg-type]
     with pytest.raises(TypeError):
         mwmr.pso_minimize(sphere, "low", [1.0])  # type: ignore[arg-type]
+
+
+def test_huge_budgets_are_refused_not_allocated() -> None:
+    with pytest.raises(mwmr.PsoError, match="iterations"):
+        mwmr.pso_minimize(sphere, [-5.0] * 3, [5.0] * 3, iterations=10**12)
+    with pytest.raises(mwmr.PsoError, match="particles"):
+        mwmr.pso_minimize(sphere, [-5.0] * 3, [5.0] * 3, particles=10**11)

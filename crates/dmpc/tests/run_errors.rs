@@ -162,3 +162,79 @@ fn every_controller_kind_runs() {
         assert_eq!(rec.states.len(), 5);
     }
 }
+
+/// A controller whose plan is NaN torques: the plant's state stops being finite.
+#[derive(Debug)]
+struct NanController;
+
+impl mwmr_dmpc::Controller for NanController {
+    fn name(&self) -> &'static str {
+        "nan"
+    }
+
+    fn solve(
+        &mut self,
+        _obs: &mwmr_dmpc::Observation<'_>,
+        plan: &mut mwmr_dmpc::Plan,
+    ) -> mwmr_dmpc::SolveStats {
+        plan.controls = vec![mwmr_model::Torque::repeat(f64::NAN); 7];
+        plan.states = vec![mwmr_model::State::default(); 8];
+        mwmr_dmpc::SolveStats {
+            status: mwmr_dmpc::SolveStatus::MaxIterations,
+            evaluations: 0,
+            cost: 0.0,
+        }
+    }
+}
+
+#[test]
+fn a_run_whose_state_stops_being_finite_stops_with_the_robot_and_the_step() {
+    let s = lone_leader(line_along_x(), 0.5);
+    let make = |_: usize, _: &mwmr_dmpc::RobotSpec, _: mwmr_model::RobotModel| {
+        Ok(Box::new(NanController) as Box<dyn mwmr_dmpc::Controller>)
+    };
+    let e = mwmr_dmpc::run_with(&s, "nan", 0, &make, &mut |_, _| true).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            SimError::Diverged {
+                robot: 1,
+                step: 0,
+                ..
+            }
+        ),
+        "{e}"
+    );
+    assert!(e.to_string().contains("robot 1"), "{e}");
+}
+
+#[test]
+fn absurd_but_finite_values_are_rejected_naming_the_field() {
+    for (field, edit) in [
+        (
+            "robots[0].velocity[1]",
+            Box::new(|s: &mut mwmr_dmpc::Scenario| s.robots[0].velocity = [1.0, -1e308])
+                as Box<dyn Fn(&mut mwmr_dmpc::Scenario)>,
+        ),
+        (
+            "robots[0].position[1]",
+            Box::new(|s: &mut mwmr_dmpc::Scenario| s.robots[0].position = [3.0, -1e308]),
+        ),
+        (
+            "pso.iterations",
+            Box::new(|s: &mut mwmr_dmpc::Scenario| s.pso.iterations = 1_000_000_000_000),
+        ),
+        (
+            "pso.particles",
+            Box::new(|s: &mut mwmr_dmpc::Scenario| s.pso.particles = 100_000_000_000),
+        ),
+    ] {
+        let mut s = lone_leader(line_along_x(), 0.5);
+        edit(&mut s);
+        let e = run(&s, ControllerKind::Pso, 0, &mut |_, _| true).unwrap_err();
+        match e {
+            SimError::Scenario(err) => assert_eq!(err.field(), Some(field), "{}", err.message),
+            other => panic!("{field}: {other}"),
+        }
+    }
+}

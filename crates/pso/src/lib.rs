@@ -66,5 +66,7 @@ pub mod test_functions;
 
 pub use error::PsoError;
 pub use objective::{BatchObjective, Objective};
-pub use options::{GbestUpdate, PsoOptions, RandomCoefficients};
+pub use options::{
+    GbestUpdate, MAX_ITERATIONS, MAX_PARTICLES, MAX_SWARM_VALUES, PsoOptions, RandomCoefficients,
+};
 pub use swarm::{Pso, Solution, Status};

@@ -31,6 +31,13 @@ pub enum RandomCoefficients {
     PerParticle,
 }
 
+/// Largest swarm accepted ([`PsoOptions::particles`]).
+pub const MAX_PARTICLES: usize = 100_000;
+/// Largest number of rounds accepted ([`PsoOptions::iterations`]).
+pub const MAX_ITERATIONS: usize = 1_000_000;
+/// Largest `particles × dimension` a workspace holds (four such arrays of `f64`: 1.6 GB).
+pub const MAX_SWARM_VALUES: usize = 50_000_000;
+
 /// Settings of a [`Pso`](crate::Pso) swarm.
 ///
 /// `Default` gives the paper's values (§4: `M_pop = 50`, `Nc_max = 5`, `w_max = 0.9`,
@@ -40,10 +47,10 @@ pub enum RandomCoefficients {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PsoOptions {
-    /// Population size `M_pop`. Default `50`. Must be ≥ 1.
+    /// Population size `M_pop`. Default `50`. Must be in `1..=100000`.
     pub particles: usize,
     /// `Nc_max`: evaluation rounds, so exactly `particles × iterations` evaluations per solve
-    /// (as pyswarms counts `iters`; docs/paper-map.md §3.2). Default `5`. Must be ≥ 1.
+    /// (as pyswarms counts `iters`; docs/paper-map.md §3.2). Default `5`. Must be in `1..=1000000`.
     pub iterations: usize,
     /// Inertia weight of the first move, `w_max` in (36). Default `0.9`. Finite, ≥ 0, ≥ `w_min`.
     pub w_max: f64,
@@ -105,18 +112,18 @@ impl PsoOptions {
     /// `iterations` zero; `w_max`, `w_min`, `c1`, `c2` negative or not finite; `w_min > w_max`;
     /// `velocity_limit` not finite or ≤ 0; `parallel` with [`GbestUpdate::Sequential`].
     pub fn validate(&self) -> Result<(), PsoError> {
-        if self.particles == 0 {
+        if self.particles == 0 || self.particles > MAX_PARTICLES {
             return Err(PsoError::InvalidOption {
                 field: "particles",
-                expected: "at least 1",
-                found: "0".into(),
+                expected: "an integer in 1..=100000",
+                found: self.particles.to_string(),
             });
         }
-        if self.iterations == 0 {
+        if self.iterations == 0 || self.iterations > MAX_ITERATIONS {
             return Err(PsoError::InvalidOption {
                 field: "iterations",
-                expected: "at least 1",
-                found: "0".into(),
+                expected: "an integer in 1..=1000000",
+                found: self.iterations.to_string(),
             });
         }
         non_negative("w_max", self.w_max)?;

@@ -126,12 +126,14 @@ pub(crate) fn pso_err(e: &PsoError) -> PyErr {
     Kind::Pso.err(e.to_string())
 }
 
-/// Errors of a run. Everything but an interruption comes from the scenario's content (a setting,
-/// the robot parameters or the PSO options it holds), so it is a `ScenarioError`; an interrupted
-/// run is the `KeyboardInterrupt` that stopped it.
+/// Errors of a run. Everything but an interruption or a divergence comes from the scenario's
+/// content (a setting, the robot parameters or the PSO options it holds), so it is a
+/// `ScenarioError`; an interrupted run is the `KeyboardInterrupt` that stopped it, a diverged one
+/// an `MwmrError`.
 pub(crate) fn sim_err(e: &SimError) -> PyErr {
     match e {
         SimError::Interrupted => PyKeyboardInterrupt::new_err(e.to_string()),
+        SimError::Diverged { .. } => Kind::Mwmr.err(e.to_string()),
         _ => Kind::Scenario.err(e.to_string()),
     }
 }

@@ -19,6 +19,19 @@ pub enum SimError {
     /// The run was stopped by its caller (e.g. Ctrl-C).
     #[error("run interrupted")]
     Interrupted,
+    /// A robot's true state stopped being finite: the run stops rather than report NaN.
+    #[error(
+        "robot {robot}'s state is not finite after step {step} (t = {time} s): the run diverged; \
+         check the scenario's initial states, gains and limits"
+    )]
+    Diverged {
+        /// The robot's id.
+        robot: crate::messages::RobotId,
+        /// The step whose plant advance produced it.
+        step: usize,
+        /// Its time (s).
+        time: f64,
+    },
 }
 
 impl From<ModelError> for SimError {

@@ -343,6 +343,16 @@ pub fn run_with(
             .solve_time_us
             .push(robots.iter().map(|r| r.solve_time_us).collect());
         record.summary.solver_fallbacks += robots.iter().filter(|r| r.fallback).count();
+        if let Some(r) = robots
+            .iter()
+            .find(|r| !r.next.to_array().iter().all(|v| v.is_finite()))
+        {
+            return Err(SimError::Diverged {
+                robot: r.agent.id(),
+                step: k,
+                time: t,
+            });
+        }
         for r in &mut robots {
             r.state = r.next;
         }

@@ -45,6 +45,13 @@ impl Pso {
         options.validate()?;
         let bounds = Bounds::new(lower, upper, options.velocity_limit)?;
         let dim = lower.len();
+        if options.particles.saturating_mul(dim) > crate::options::MAX_SWARM_VALUES {
+            return Err(PsoError::InvalidOption {
+                field: "particles",
+                expected: "particles × dimension at most 50000000",
+                found: format!("{} × {dim}", options.particles),
+            });
+        }
         Ok(Self {
             dim,
             bounds,

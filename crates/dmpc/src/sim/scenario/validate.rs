@@ -7,6 +7,9 @@ use super::{MAX_HORIZON, MAX_ROBOTS, MAX_STEPS, Scenario};
 
 /// Largest network delay, jitter or message timeout (steps): 25 s at the paper's t_s.
 const MAX_DELAY_STEPS: u32 = 1000;
+
+/// Largest PSO budget per agent-step (`particles × iterations`): a second or more per solve.
+const MAX_EVALUATIONS: usize = 1_000_000;
 use crate::messages::RobotId;
 use crate::obstacle::Obstacle;
 use crate::reference::{PathSegment, Reference};
@@ -28,6 +31,15 @@ impl Scenario {
             .validate()
             .map_err(|e| model_error("plant", &e))?;
         self.pso.validate().map_err(|e| pso_error(&e))?;
+        let evaluations = self.pso.particles.saturating_mul(self.pso.iterations);
+        if evaluations > MAX_EVALUATIONS {
+            return Err(ScenarioError::at_field(
+                "pso.iterations",
+                format!(
+                    "at most {MAX_EVALUATIONS} evaluations per solve (pso.particles × pso.iterations), found {evaluations}"
+                ),
+            ));
+        }
         let steps = self.duration / self.robot.sample_time;
         if !(steps.is_finite() && steps <= MAX_STEPS) {
             return Err(ScenarioError::at_field(
@@ -144,12 +156,12 @@ impl Scenario {
         let mut leaders = Vec::new();
         for (i, r) in self.robots.iter().enumerate() {
             let f = |k: &str| format!("robots[{i}].{k}");
-            finite(&f("position[0]"), r.position[0])?;
-            finite(&f("position[1]"), r.position[1])?;
-            finite(&f("heading"), r.heading)?;
-            finite(&f("velocity[0]"), r.velocity[0])?;
-            finite(&f("velocity[1]"), r.velocity[1])?;
-            finite(&f("angular_velocity"), r.angular_velocity)?;
+            within(&f("position[0]"), r.position[0], MAX_COORDINATE)?;
+            within(&f("position[1]"), r.position[1], MAX_COORDINATE)?;
+            within(&f("heading"), r.heading, MAX_ANGLE)?;
+            within(&f("velocity[0]"), r.velocity[0], MAX_SPEED)?;
+            within(&f("velocity[1]"), r.velocity[1], MAX_SPEED)?;
+            within(&f("angular_velocity"), r.angular_velocity, MAX_SPEED)?;
             if let Some(j) = self.robots[..i].iter().position(|o| o.id == r.id) {
                 return Err(ScenarioError::at_field(
                     f("id"),
@@ -252,10 +264,10 @@ impl Scenario {
                 velocity,
                 heading,
             } => {
-                finite("reference.start[0]", start[0])?;
-                finite("reference.start[1]", start[1])?;
-                finite("reference.velocity[0]", velocity[0])?;
-                finite("reference.velocity[1]", velocity[1])?;
+                within_coordinate("reference.start[0]", start[0])?;
+                within_coordinate("reference.start[1]", start[1])?;
+                within_speed("reference.velocity[0]", velocity[0])?;
+                within_speed("reference.velocity[1]", velocity[1])?;
                 finite("reference.heading", *heading)?;
             }
             Reference::Circle {
@@ -265,8 +277,8 @@ impl Scenario {
                 phase,
                 heading_offset,
             } => {
-                finite("reference.center[0]", center[0])?;
-                finite("reference.center[1]", center[1])?;
+                within_coordinate("reference.center[0]", center[0])?;
+                within_coordinate("reference.center[1]", center[1])?;
                 positive("reference.radius", *radius)?;
                 finite("reference.angular_rate", *angular_rate)?;
                 finite("reference.phase", *phase)?;
@@ -278,8 +290,8 @@ impl Scenario {
                 speed,
                 segments,
             } => {
-                finite("reference.start[0]", start[0])?;
-                finite("reference.start[1]", start[1])?;
+                within_coordinate("reference.start[0]", start[0])?;
+                within_coordinate("reference.start[1]", start[1])?;
                 finite("reference.start_heading", *start_heading)?;
                 positive("reference.speed", *speed)?;
                 if segments.is_empty() {
@@ -328,8 +340,8 @@ impl Scenario {
             let f = |s: &str| format!("obstacles[{k}].{s}");
             match *o {
                 Obstacle::Circle { center, radius } => {
-                    finite(&f("center[0]"), center[0])?;
-                    finite(&f("center[1]"), center[1])?;
+                    within(&f("center[0]"), center[0], MAX_COORDINATE)?;
+                    within(&f("center[1]"), center[1], MAX_COORDINATE)?;
                     positive(&f("radius"), radius)?;
                 }
                 Obstacle::Rectangle {
@@ -338,8 +350,8 @@ impl Scenario {
                     width,
                     angle,
                 } => {
-                    finite(&f("center[0]"), center[0])?;
-                    finite(&f("center[1]"), center[1])?;
+                    within(&f("center[0]"), center[0], MAX_COORDINATE)?;
+                    within(&f("center[1]"), center[1], MAX_COORDINATE)?;
                     positive(&f("length"), length)?;
                     positive(&f("width"), width)?;
                     finite(&f("angle"), angle)?;
@@ -427,8 +439,8 @@ fn check_offsets(
         ));
     }
     for (i, o) in offsets.iter().enumerate() {
-        finite(&format!("{field}[{i}][0]"), o[0])?;
-        finite(&format!("{field}[{i}][1]"), o[1])?;
+        within(&format!("{field}[{i}][0]"), o[0], MAX_COORDINATE)?;
+        within(&format!("{field}[{i}][1]"), o[1], MAX_COORDINATE)?;
     }
     if n > 0 {
         let cx = offsets.iter().map(|o| o[0]).sum::<f64>() / n as f64;
@@ -452,6 +464,34 @@ pub(crate) fn finite(field: &str, v: f64) -> Result<(), ScenarioError> {
             format!("a finite number, found {v}"),
         ))
     }
+}
+
+/// Largest coordinate (m) of a position, centre, start or offset: beyond it the run's arithmetic
+/// loses the millimetres it tracks.
+pub(crate) const MAX_COORDINATE: f64 = 1e6;
+/// Largest speed (m/s, rad/s) of an initial state or a reference.
+pub(crate) const MAX_SPEED: f64 = 100.0;
+/// Largest initial heading (rad).
+pub(crate) const MAX_ANGLE: f64 = 1e6;
+
+/// `v` finite with `|v| ≤ limit`.
+pub(crate) fn within(field: &str, v: f64, limit: f64) -> Result<(), ScenarioError> {
+    if v.is_finite() && v.abs() <= limit {
+        Ok(())
+    } else {
+        Err(ScenarioError::at_field(
+            field,
+            format!("a finite number within ±{limit:e}, found {v}"),
+        ))
+    }
+}
+
+fn within_coordinate(field: &str, v: f64) -> Result<(), ScenarioError> {
+    within(field, v, MAX_COORDINATE)
+}
+
+fn within_speed(field: &str, v: f64) -> Result<(), ScenarioError> {
+    within(field, v, MAX_SPEED)
 }
 
 pub(crate) fn positive(field: &str, v: f64) -> Result<(), ScenarioError> {
