@@ -237,8 +237,17 @@ fn cmd_run(a: &RunArgs) -> Result<(), Failure> {
     let controller = a.controller.unwrap_or(scenario.controller);
     let seed = a.seed.unwrap_or(scenario.seed);
     let bar = progress_bar(a.quiet, scenario.steps() as u64, controller.as_str());
+    let (started, t_s) = (std::time::Instant::now(), scenario.robot.sample_time);
     let record = run(&scenario, controller, seed, &mut |done, _total| {
         bar.set_position(done as u64);
+        // The real-time factor so far: simulated seconds per wall-clock second.
+        let wall = started.elapsed().as_secs_f64();
+        if wall > 0.0 {
+            bar.set_message(format!(
+                "{controller} {:.2}× real time",
+                done as f64 * t_s / wall
+            ));
+        }
         !INTERRUPTED.load(Ordering::SeqCst)
     });
     bar.finish_and_clear();
