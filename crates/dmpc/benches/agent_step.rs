@@ -7,8 +7,8 @@ mod common;
 use common::example1::{OFFSETS, obstacles, reference};
 use criterion::{Criterion, criterion_group, criterion_main};
 use mwmr_dmpc::{
-    Agent, AgentMessage, Compensator, ControllerKind, DmpcSettings, Observation, Obstacle, PsoDmpc,
-    Reference, run,
+    Agent, AgentMessage, ControllerKind, DmpcSettings, Observation, Obstacle, PsoDmpc, Reference,
+    run,
 };
 use mwmr_model::{Pose, State, WheelSpeeds};
 use std::hint::black_box;
@@ -108,13 +108,10 @@ fn bench_agent(c: &mut Criterion, name: &str, view: &LeaderView) {
     let dmpc = DmpcSettings::default();
     let controller =
         PsoDmpc::new(1, model.clone(), &dmpc, &mwmr_pso::PsoOptions::default(), 1).expect("valid");
-    let compensator =
-        Compensator::new(model.clone(), &Default::default()).expect("valid compensator");
     let mut agent = Agent::new(
         1,
         true,
         Box::new(controller),
-        compensator,
         model,
         dmpc.integrator,
         dmpc.horizon,

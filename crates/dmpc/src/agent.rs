@@ -1,5 +1,5 @@
-//! One robot as a DMPC agent (Algorithm 1): its controller, its compensator, its plan, and the
-//! messages it sends.
+//! One robot as a DMPC agent (Algorithm 1): its controller, its plan, the setpoint it hands the
+//! robot's drive loop, and the messages it sends.
 //!
 //! Per step `k` an agent
 //! 1. solves its problem from an [`Observation`] (its own measured state and the messages of
@@ -9,12 +9,14 @@
 //!    and the assumed states (25) rolled out with the nominal model from the plan's
 //!    `x*(k+1|k)` under those controls (for PSO-DMPC these equal the plan's own predicted
 //!    states `x*(k+1+s|k)`, with one extra model step at the end);
-//! 3. applies `u*(k|k)` through its compensator ([`Agent::torque`]).
+//! 3. hands `u*(k|k)` and `x*(k+1|k)` to the robot's drive loop ([`AgentOutput::command`]), the
+//!    compensator (39)–(42), which runs on board at the plant's rate
+//!    ([`crate::compensator::Compensator::begin`]).
 //!
 //! At `k = 0` there is no previous plan: [`Agent::initial_message`] announces `x(0)` with zero
 //! controls and their prediction (Algorithm 1, line 2).
 
-use crate::compensator::Compensator;
+use crate::compensator::DriveCommand;
 use crate::controller::{Controller, Observation, Plan, SolveStats};
 use crate::messages::{AgentMessage, RobotId, best_reference};
 
@@ -26,19 +28,20 @@ use std::time::Instant;
 pub struct AgentOutput {
     /// The feed-forward torque `u*(k|k)` (saturated), before compensation.
     pub torque: Torque,
+    /// The setpoint for the drive loop (compensator).
+    pub command: DriveCommand,
     /// Wall time of the solve (µs). Not deterministic.
     pub solve_time_us: f64,
     /// What the solver reported.
     pub stats: SolveStats,
 }
 
-/// One robot: id, role, controller, compensator and plan buffers.
+/// One robot: id, role, controller and plan buffers.
 #[derive(Debug)]
 pub struct Agent {
     id: RobotId,
     leader: bool,
     controller: Box<dyn Controller>,
-    compensator: Compensator,
     model: RobotModel,
     integrator: Integrator,
     horizon: usize,
@@ -60,7 +63,6 @@ impl Agent {
         id: RobotId,
         leader: bool,
         controller: Box<dyn Controller>,
-        compensator: Compensator,
         model: RobotModel,
         integrator: Integrator,
         horizon: usize,
@@ -69,7 +71,6 @@ impl Agent {
             id,
             leader,
             controller,
-            compensator,
             model,
             integrator,
             horizon: horizon.max(1),
@@ -118,7 +119,7 @@ impl Agent {
         self.last_sent.as_ref()
     }
 
-    /// Solves step `obs.step` and starts the compensator on the new plan.
+    /// Solves step `obs.step`.
     pub fn step(&mut self, obs: &Observation<'_>) -> AgentOutput {
         self.offset = obs.offset;
         self.last_state = *obs.state;
@@ -128,9 +129,9 @@ impl Agent {
         let start = Instant::now();
         let stats = self.controller.solve(obs, &mut self.plan);
         let solve_time_us = start.elapsed().as_secs_f64() * 1e6;
-        self.compensator.begin_step(obs.state, &self.plan);
         AgentOutput {
             torque: self.model.saturate(&self.plan.first_control()),
+            command: DriveCommand::from_plan(obs.state, &self.plan),
             solve_time_us,
             stats,
         }
@@ -154,12 +155,6 @@ impl Agent {
             }
             self.hops = m.hops.saturating_add(1);
         }
-    }
-
-    /// The torque to apply with measured `state` at fraction `fraction` of the current period
-    /// (compensated (39)–(42) and saturated).
-    pub fn torque(&self, state: &State, fraction: f64) -> Torque {
-        self.compensator.torque(state, fraction)
     }
 
     /// The message for step `next_step` (= current step + 1), from the last plan: (24)–(25).

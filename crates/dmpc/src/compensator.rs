@@ -32,6 +32,29 @@ use crate::settings::{CompensatorRate, CompensatorSettings};
 use mwmr_model::wrap_angle;
 use mwmr_model::{RobotModel, State, Torque, WheelSpeeds, rotation};
 use nalgebra::{Vector3, Vector4};
+use serde::{Deserialize, Serialize};
+
+/// A step's setpoint for the robot's on-board drive loop: what the DMPC hands the compensator
+/// once per period, so the fast loop needs nothing else from the planner.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct DriveCommand {
+    /// The planned torque `u*(k|k)` (N·m per wheel, unsaturated as planned).
+    pub feedforward: [f64; 4],
+    /// The plan's `x*(k+1|k)`, the end of the period's nominal trajectory.
+    pub target: State,
+}
+
+impl DriveCommand {
+    /// The command of `plan`, solved from the measured `measured` (its target when the plan has
+    /// no predicted state).
+    pub fn from_plan(measured: &State, plan: &Plan) -> Self {
+        let u = plan.controls.first().copied().unwrap_or_else(Torque::zeros);
+        Self {
+            feedforward: [u[0], u[1], u[2], u[3]],
+            target: plan.states.get(1).copied().unwrap_or(*measured),
+        }
+    }
+}
 
 /// One robot's compensator, holding the current step's plan segment.
 #[derive(Clone, Debug)]
@@ -46,6 +69,7 @@ pub struct Compensator {
     target: State,
     previous_target: Option<State>,
     held: Torque,
+    holding: bool,
 }
 
 impl Compensator {
@@ -77,6 +101,7 @@ impl Compensator {
             target: State::default(),
             previous_target: None,
             held: Torque::zeros(),
+            holding: false,
         })
     }
 
@@ -92,9 +117,15 @@ impl Compensator {
 
     /// Starts step `k` from the measured `x(k)` and the plan just solved.
     pub fn begin_step(&mut self, measured: &State, plan: &Plan) {
-        self.feedforward = plan.controls.first().copied().unwrap_or_else(Torque::zeros);
+        self.begin(measured, &DriveCommand::from_plan(measured, plan));
+    }
+
+    /// Starts step `k` from the measured `x(k)` and the planner's `command`.
+    pub fn begin(&mut self, measured: &State, command: &DriveCommand) {
+        self.holding = false;
+        self.feedforward = Torque::from(command.feedforward);
         self.start = *measured;
-        self.target = plan.states.get(1).copied().unwrap_or(*measured);
+        self.target = command.target;
         self.held = match (self.enabled, self.rate, self.previous_target) {
             (true, CompensatorRate::Sample, Some(prev)) => self
                 .model
@@ -104,10 +135,19 @@ impl Compensator {
         self.previous_target = Some(self.target);
     }
 
+    /// A period without a new command (a lost or late answer from the planner): the last
+    /// feed-forward torque is held, saturated and uncorrected, since its nominal trajectory has
+    /// ended.
+    pub fn hold(&mut self) {
+        self.holding = true;
+        self.held = self.model.saturate(&self.feedforward);
+        self.previous_target = None;
+    }
+
     /// The torque `u_a` to apply with the robot's measured `state` at fraction `fraction ∈
     /// [0, 1)` of the period.
     pub fn torque(&self, state: &State, fraction: f64) -> Torque {
-        if !self.enabled || self.rate == CompensatorRate::Sample {
+        if self.holding || !self.enabled || self.rate == CompensatorRate::Sample {
             return self.held;
         }
         let x_star = lerp(&self.start, &self.target, fraction);

@@ -39,6 +39,11 @@ pub fn network_draw(seed: u64, step: u64, sender: usize, receiver: usize) -> u64
     )
 }
 
+/// The draw of the sensing error of the robot at `index` at `step`, in a run seeded with `seed`.
+pub fn sensing_draw(seed: u64, step: u64, index: usize) -> u64 {
+    splitmix64(splitmix64(splitmix64(seed ^ 0x5345_4E53_494E_4700) ^ step) ^ index as u64)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

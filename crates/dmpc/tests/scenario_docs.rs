@@ -27,6 +27,11 @@ fn every_key_is_documented() {
         center: [20.0, 20.0],
         radius: 1.0,
     });
+    s.failures.push(mwmr_dmpc::FailureSpec {
+        robot: s.robots[0].id,
+        time: 1.0,
+        kind: mwmr_dmpc::FailureKind::Stop,
+    });
     let text = s.to_toml_string().expect("toml");
     let value: toml::Value = toml::from_str(&text).expect("reads back");
     let mut all = Vec::new();

@@ -241,6 +241,10 @@ pub(crate) struct PyRun {
     /// Solve wall time per robot and step (µs), shape ``(steps, robots)``.
     #[pyo3(get)]
     solve_time_us: Py<PyAny>,
+    /// Age in steps of the oldest message each robot read at each step (1 on the perfect
+    /// network, 0 with none), shape ``(steps, robots)``.
+    #[pyo3(get)]
+    message_age: Py<PyAny>,
     /// The animation's frames (not a Python attribute: see `to_html`).
     animation: Animation,
 }
@@ -323,6 +327,7 @@ pub(crate) fn record_to_run(
     let close: Vec<f64> = record.close_pairs.iter().map(|&c| c as f64).collect();
     let clearances = flat(&record.clearances, 1, |d, o| o.push(*d));
     let solve = flat(&record.solve_time_us, 1, |d, o| o.push(*d));
+    let ages = flat(&record.message_age, 1, |a, o| o.push(f64::from(*a)));
     let obstacles = obstacles(py, &scenario)?.unbind();
     let animation = py
         .detach(|| Animation::new(&scenario, &record, &AnimationOptions::default()))
@@ -346,6 +351,7 @@ pub(crate) fn record_to_run(
         clearances: array(py, clearances, &[samples, robots])?.unbind(),
         consensus_error: array(py, record.consensus_error, &[samples])?.unbind(),
         solve_time_us: array(py, solve, &[steps, robots])?.unbind(),
+        message_age: array(py, ages, &[steps, robots])?.unbind(),
         scenario: Py::new(py, PyScenario::from_inner(scenario))?,
         animation,
     })

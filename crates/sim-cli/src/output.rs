@@ -50,9 +50,31 @@ pub fn write_run(dir: &Path, scenario: &Scenario, record: &RunRecord) -> Result<
 
     // Per step and robot.
     let header: Vec<String> = [
-        "step", "time", "robot", "x", "y", "theta", "vx", "vy", "omega", "q1", "q2", "q3", "q4",
-        "tau1", "tau2", "tau3", "tau4", "x_d", "y_d", "theta_d", "e_x", "e_y", "e_theta",
+        "step",
+        "time",
+        "robot",
+        "x",
+        "y",
+        "theta",
+        "vx",
+        "vy",
+        "omega",
+        "q1",
+        "q2",
+        "q3",
+        "q4",
+        "tau1",
+        "tau2",
+        "tau3",
+        "tau4",
+        "x_d",
+        "y_d",
+        "theta_d",
+        "e_x",
+        "e_y",
+        "e_theta",
         "nearest",
+        "message_age",
     ]
     .iter()
     .map(|s| (*s).to_owned())
@@ -82,6 +104,9 @@ pub fn write_run(dir: &Path, scenario: &Scenario, record: &RunRecord) -> Result<
             // Empty when no robot is within R_det.
             let near = record.nearest.get(k).and_then(|r| r.get(i)).copied();
             row.push(near.filter(|d| d.is_finite()).map(num).unwrap_or_default());
+            // The oldest message read at this step; empty at the last sample (no step follows).
+            let age = record.message_age.get(k).and_then(|r| r.get(i));
+            row.push(age.map(u32::to_string).unwrap_or_default());
             rows.push(row);
         }
     }

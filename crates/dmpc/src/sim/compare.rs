@@ -319,6 +319,7 @@ mod tests {
             warnings: Vec::new(),
             control: Default::default(),
             messages: Default::default(),
+            failures: Vec::new(),
             solve_time_us: Default::default(),
             wall_time_s: 0.0,
         }

@@ -19,6 +19,10 @@ pub enum SimError {
     /// The run was stopped by its caller (e.g. Ctrl-C).
     #[error("run interrupted")]
     Interrupted,
+    /// The transport between the world and its agents failed as a whole (a lone agent that does
+    /// not answer is not an error: its step is counted unanswered).
+    #[error("transport: {0}")]
+    Transport(String),
     /// A robot's true state stopped being finite: the run stops rather than report NaN.
     #[error(
         "robot {robot}'s state is not finite after step {step} (t = {time} s): the run diverged; \

@@ -136,6 +136,9 @@ pub struct Summary {
     /// What the radio did (`[network]`).
     #[serde(default)]
     pub messages: crate::sim::network::MessageStats,
+    /// Robots that failed (`[[failures]]`) or whose agent did not answer, with the step.
+    #[serde(default)]
+    pub failures: Vec<crate::sim::faults::FailureEvent>,
     /// The scenario's warnings from its validation: usable but questionable choices.
     #[serde(default)]
     pub warnings: Vec<String>,

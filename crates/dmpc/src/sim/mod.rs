@@ -7,6 +7,8 @@
 pub mod animation;
 pub mod compare;
 pub mod error;
+pub mod faults;
+pub mod fleet;
 pub mod generate;
 pub mod metrics;
 pub mod network;
@@ -15,7 +17,9 @@ pub mod run;
 pub mod scenario;
 
 pub use error::SimError;
+pub use faults::{FailureEvent, FailureKind, FailureSpec, SensingSettings};
+pub use fleet::{AgentInput, AgentReply, Fleet, MemoryFleet, RobotAgent, SensedRobot};
 pub use metrics::{ConsensusStats, ControlStats, Rms, Summary, TimingStats};
 pub use network::{MessageStats, NetworkSettings};
-pub use run::{RunRecord, build_controller, run, run_with};
+pub use run::{RunRecord, build_controller, run, run_fleet, run_with};
 pub use scenario::{Preset, RobotSpec, Scenario, ScenarioError};

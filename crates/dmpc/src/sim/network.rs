@@ -57,6 +57,9 @@ pub struct MessageStats {
     /// Largest age, in steps since it was built, of a message a robot read (1 on the perfect
     /// network).
     pub max_age_steps: u64,
+    /// Agent-steps without an answer from the agent (a fleet's transport timed out).
+    #[serde(default)]
+    pub unanswered: u64,
 }
 
 /// One receiver's side of the radio: messages in flight to it and the freshest of each sender.
@@ -91,20 +94,20 @@ impl Network {
         }
     }
 
-    /// Sends each robot's `outboxes[j]` to its neighbours `adjacency[i]` (the robots `i` that hear
-    /// `j`), then fills `inboxes[i]` with what robot `i` reads at step `now` (the messages' own
+    /// Sends each robot's `outboxes[j]` (none: it sent nothing) to its neighbours `adjacency[i]`
+    /// (the robots `i` that hear `j`), then fills `inboxes[i]` with what robot `i` reads at step `now` (the messages' own
     /// step for the ones just built): the freshest message of each sender, in sender order.
     pub fn exchange(
         &mut self,
         now: u64,
-        outboxes: &[&AgentMessage],
+        outboxes: &[Option<&AgentMessage>],
         adjacency: &[Vec<usize>],
         inboxes: &mut [&mut Vec<AgentMessage>],
     ) {
         let s = &self.settings;
         for (i, heard) in adjacency.iter().enumerate() {
             for &j in heard {
-                let msg = outboxes[j];
+                let Some(msg) = outboxes[j] else { continue };
                 self.stats.sent += 1;
                 let draw = network_draw(self.seed, msg.step, j, i);
                 let lost = (draw >> 11) as f64 * (1.0 / (1u64 << 53) as f64) < s.loss_probability;
@@ -170,7 +173,7 @@ mod tests {
         adj: &[Vec<usize>],
     ) -> Vec<Vec<AgentMessage>> {
         let mut inboxes = vec![Vec::new(); out.len()];
-        let refs: Vec<&AgentMessage> = out.iter().collect();
+        let refs: Vec<Option<&AgentMessage>> = out.iter().map(Some).collect();
         let mut slots: Vec<&mut Vec<AgentMessage>> = inboxes.iter_mut().collect();
         net.exchange(now, &refs, adj, &mut slots);
         inboxes

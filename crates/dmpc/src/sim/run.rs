@@ -1,24 +1,24 @@
-//! The closed loop: every robot's agent, its uncertain plant, the radio between them, and the
-//! record of the run.
+//! The world's side of the closed loop: every robot's uncertain plant and drive loop, the radio
+//! between the robots, and the record of the run. The agents are reached through a
+//! [`Fleet`] ([`crate::sim::fleet`]).
 //!
 //! Step `k` (time `t_k = k·t_s`, `k = 0..N_t`, `N_t = round(duration / t_s)`):
-//! 1. every robot measures its own true state `x_i(k)`;
-//! 2. every agent solves its problem from its own [`Observation`] — own state, own offset
-//!    `h_i(t_k)`, the obstacles, the messages sent at `k − 1`, and (the leader alone) the
-//!    reference — in parallel across agents (rayon); nothing reads another robot's state;
-//! 3. every agent builds its message for `k + 1`; the medium delivers it to the robots within
-//!    `R_det` of the sender by the true positions at sending time ([`crate::neighbours`]);
+//! 1. every robot measures its own true state `x_i(k)` and senses the robots within `R_det`;
+//! 2. every agent answers from its own [`AgentInput`] — own state, the messages it holds, the
+//!    robots it senses — with its drive's setpoint and its message for `k + 1`
+//!    ([`RobotAgent::answer`]); nothing reads another robot's state;
+//! 3. the medium delivers each message to the robots within `R_det` of the sender by the true
+//!    positions at sending time ([`crate::neighbours`], [`crate::sim::network`]);
 //! 4. every plant ([`mwmr_model::Plant`], one per robot, seeded from `(seed, robot index)`)
-//!    advances over `t_s` in its sub-steps, with the compensator (39)–(42) computing the applied
-//!    torque at its rate.
+//!    advances over `t_s` in its sub-steps, with the drive loop, the compensator (39)–(42),
+//!    computing the applied torque at its rate.
 //!
 //! Per-agent work reads only that agent's data and all randomness is seeded per (robot, step),
-//! so the states are bit-identical for any rayon thread count. Only the timing fields differ
-//! between runs.
+//! so the states are bit-identical for any rayon thread count or fleet. Only the timing fields
+//! differ between runs.
 
-use crate::agent::Agent;
 use crate::compensator::Compensator;
-use crate::controller::{Controller, Observation, SolveStatus};
+use crate::controller::Controller;
 use crate::controllers::pid::PidController;
 use crate::controllers::pso::PsoDmpc;
 use crate::controllers::sqp::SqpController;
@@ -28,6 +28,8 @@ use crate::neighbours::NeighbourGrid;
 use crate::seed::plant_seed;
 use crate::settings::ControllerKind;
 use crate::sim::error::SimError;
+use crate::sim::faults::{FailureEvent, FaultState, failures_at};
+use crate::sim::fleet::{AgentInput, AgentReply, Fleet, MemoryFleet, RobotAgent, SensedRobot};
 use crate::sim::metrics::{
     ControlStats, RmsAccumulator, Summary, TimingStats, consensus_error, consensus_stats,
 };
@@ -72,6 +74,9 @@ pub struct RunRecord {
     pub consensus_error: Vec<f64>,
     /// Solve wall time per agent-step (µs), `[N_t][M]`.
     pub solve_time_us: Vec<Vec<f64>>,
+    /// Age in steps (since it was built) of the oldest message each robot read at each step: 1
+    /// on the perfect network, 0 with none, `[N_t][M]`.
+    pub message_age: Vec<Vec<u32>>,
 }
 
 /// Makes robot `index`'s controller from its spec and nominal model.
@@ -148,14 +153,21 @@ pub fn run(
     run_with(scenario, controller.as_str(), seed, &make, on_step)
 }
 
+/// One robot on the world's side: its plant, its drive loop (the compensator), what it last
+/// sent and what it holds.
 struct Robot {
-    agent: Agent,
+    id: RobotId,
     plant: Plant,
-    leader: bool,
+    drive: Compensator,
+    fault: FaultState,
     state: State,
+    /// The robot's measurement of `state` this step, and its pose error (`[sensing]`).
+    sample: State,
+    noise: [f64; 3],
     next: State,
     inbox: Vec<AgentMessage>,
-    outbox: AgentMessage,
+    outbox: Option<AgentMessage>,
+    sensed: Vec<SensedRobot>,
     applied: Torque,
     solve_time_us: f64,
     fallback: bool,
@@ -173,9 +185,52 @@ pub fn run_with(
     make: &ControllerFactory<'_>,
     on_step: &mut dyn FnMut(usize, usize) -> bool,
 ) -> Result<RunRecord, SimError> {
-    let wall = Instant::now();
     // The one validation of the run; its warnings go into the summary.
     let warnings = scenario.validate()?;
+    let model = RobotModel::new(scenario.robot.clone())?;
+    let mut agents = Vec::with_capacity(scenario.robots.len());
+    for (index, spec) in scenario.robots.iter().enumerate() {
+        agents.push(RobotAgent::new(
+            scenario,
+            index,
+            make(index, spec, model.clone())?,
+        )?);
+    }
+    world_loop(
+        scenario,
+        warnings,
+        controller_name,
+        seed,
+        &mut MemoryFleet::new(scenario, agents),
+        on_step,
+    )
+}
+
+/// The world's loop: the plants, their drive loops, the radio and the record, with the agents
+/// reached through `fleet` (in this process or elsewhere).
+///
+/// ## Errors
+/// As [`run`], plus the fleet's transport errors.
+pub fn run_fleet(
+    scenario: &Scenario,
+    controller_name: &str,
+    seed: u64,
+    fleet: &mut dyn Fleet,
+    on_step: &mut dyn FnMut(usize, usize) -> bool,
+) -> Result<RunRecord, SimError> {
+    let warnings = scenario.validate()?;
+    world_loop(scenario, warnings, controller_name, seed, fleet, on_step)
+}
+
+fn world_loop(
+    scenario: &Scenario,
+    warnings: Vec<String>,
+    controller_name: &str,
+    seed: u64,
+    fleet: &mut dyn Fleet,
+    on_step: &mut dyn FnMut(usize, usize) -> bool,
+) -> Result<RunRecord, SimError> {
+    let wall = Instant::now();
     let model = RobotModel::new(scenario.robot.clone())?;
     let mut grid = NeighbourGrid::new(scenario.dmpc.detection_range)?;
     let reference = scenario
@@ -190,34 +245,25 @@ pub fn run_with(
 
     let mut robots = Vec::with_capacity(m);
     for (index, spec) in scenario.robots.iter().enumerate() {
-        let controller = make(index, spec, model.clone())?;
-        let compensator = Compensator::new(model.clone(), &scenario.compensator)?;
+        let drive = Compensator::new(model.clone(), &scenario.compensator)?;
         let plant = Plant::new(model.clone(), &scenario.plant, plant_seed(seed, index))?;
         let world = Vector3::new(spec.velocity[0], spec.velocity[1], spec.angular_velocity);
         let state = State::new(
             Pose::new(spec.position[0], spec.position[1], spec.heading),
             model.wheel_speeds_for_world_velocity(spec.heading, &world),
         );
-        let mut agent = Agent::new(
-            spec.id,
-            spec.leader,
-            controller,
-            compensator,
-            model.clone(),
-            scenario.dmpc.integrator,
-            scenario.dmpc.horizon,
-        );
-        agent.set_reference_relay(scenario.dmpc.reference_relay_gain > 0.0);
-        let offset = scenario.formation.offset_at(index, 0.0).unwrap_or([0.0; 2]);
-        let outbox = agent.initial_message(&state, offset);
         robots.push(Robot {
-            agent,
+            id: spec.id,
             plant,
-            leader: spec.leader,
+            drive,
+            fault: FaultState::default(),
             state,
+            sample: state,
+            noise: [0.0; 3],
             next: state,
             inbox: Vec::new(),
-            outbox,
+            outbox: None,
+            sensed: Vec::new(),
             applied: Torque::zeros(),
             solve_time_us: 0.0,
             fallback: false,
@@ -240,6 +286,7 @@ pub fn run_with(
             warnings,
             control: Default::default(),
             messages: MessageStats::default(),
+            failures: Vec::new(),
             solve_time_us: TimingStats::default(),
             wall_time_s: 0.0,
         },
@@ -255,27 +302,57 @@ pub fn run_with(
         clearances: Vec::with_capacity(steps + 1),
         consensus_error: Vec::with_capacity(steps + 1),
         solve_time_us: Vec::with_capacity(steps),
+        message_age: Vec::with_capacity(steps),
     };
     let mut rms = RmsAccumulator::default();
     let mut positions = vec![[0.0; 2]; m];
     let mut offsets = vec![[0.0; 2]; m];
     let mut adjacency: Vec<Vec<usize>> = vec![Vec::new(); m];
+    let mut replies: Vec<Option<AgentReply>> = vec![None; m];
     let (r_coll, r_obs) = (scenario.dmpc.r_coll, scenario.dmpc.r_obs);
     // The paper's network delivers everything at once; a faulty one goes through `Network`.
     let mut network = (!scenario.network.is_perfect())
         .then(|| Network::new(&scenario.network, &scenario.dmpc, m, seed));
     let mut perfect = MessageStats::default();
+    let mut unanswered = 0;
+    let index_of = |id: RobotId| scenario.robots.iter().position(|r| r.id == id);
 
     for k in 0..=steps {
         let t = k as f64 * t_s;
-        // Sample k: true positions, the R_det graph, and the record.
-        for (i, r) in robots.iter().enumerate() {
+        // Sample k: true positions, each robot's measurement, the R_det graph, what each robot
+        // senses, and the record.
+        for (i, r) in robots.iter_mut().enumerate() {
             positions[i] = [r.state.pose.x, r.state.pose.y];
             offsets[i] = scenario.formation.offset_at(i, t).unwrap_or([0.0; 2]);
+            r.sample = r.state;
+            if !scenario.sensing.is_exact() {
+                r.noise = scenario.sensing.error(seed, k as u64, i);
+                r.sample.pose += Vector3::from(r.noise);
+            }
+        }
+        for (i, kind) in failures_at(&scenario.failures, index_of, k, t_s) {
+            let f = &mut robots[i].fault;
+            f.motors_off |= kind.motors_off();
+            f.mute |= kind.mute();
+            record.summary.failures.push(FailureEvent {
+                robot: robots[i].id,
+                step: k,
+                time: t,
+                kind: format!("{kind:?}").to_lowercase(),
+            });
         }
         grid.rebuild(&positions);
         for (i, adj) in adjacency.iter_mut().enumerate() {
             grid.neighbours_into(i, &positions, adj);
+        }
+        for i in 0..m {
+            let mut sensed = std::mem::take(&mut robots[i].sensed);
+            sensed.clear();
+            sensed.extend(adjacency[i].iter().map(|&j| SensedRobot {
+                id: robots[j].id,
+                position: [robots[j].sample.pose.x, robots[j].sample.pose.y],
+            }));
+            robots[i].sensed = sensed;
         }
         record_sample(
             &mut record,
@@ -293,33 +370,74 @@ pub fn run_with(
         );
         // The k = 0 announcements are delivered by the positions x(0).
         if k == 0 {
+            let states: Vec<State> = robots.iter().map(|r| r.state).collect();
+            for (r, msg) in robots.iter_mut().zip(fleet.announce(&states)?) {
+                r.outbox = Some(msg);
+            }
             exchange(&mut robots, &adjacency, network.as_mut(), &mut perfect, 0);
         }
         if k == steps {
             break;
         }
 
-        let obstacles = scenario.obstacles.as_slice();
-        let offsets_ref = &offsets;
-        robots.par_iter_mut().enumerate().for_each(|(i, r)| {
-            let obs = Observation {
-                id: r.agent.id(),
-                step: k as u64,
-                time: t,
-                state: &r.state,
-                offset: offsets_ref[i],
-                reference: if r.leader { Some(reference) } else { None },
-                inbox: &r.inbox,
-                obstacles,
-            };
-            let out = r.agent.step(&obs);
-            r.solve_time_us = out.solve_time_us;
-            r.fallback = out.stats.status == SolveStatus::Fallback;
-            r.outbox = r.agent.outgoing(k as u64 + 1);
+        let inputs: Vec<Option<AgentInput<'_>>> = robots
+            .iter()
+            .map(|r| {
+                (!r.fault.mute).then_some(AgentInput {
+                    step: k as u64,
+                    state: &r.sample,
+                    inbox: &r.inbox,
+                    sensed: &r.sensed,
+                })
+            })
+            .collect();
+        fleet.step(&inputs, &mut replies)?;
+        drop(inputs);
+        record.message_age.push(
+            robots
+                .iter()
+                .map(|r| oldest_age(&r.inbox, k as u64))
+                .collect(),
+        );
+        for (r, reply) in robots.iter_mut().zip(replies.iter_mut()) {
+            match reply.take() {
+                Some(reply) => {
+                    r.drive.begin(&r.sample, &reply.command);
+                    r.outbox = Some(reply.message);
+                    r.solve_time_us = reply.solve_time_us;
+                    r.fallback = reply.fallback;
+                }
+                None => {
+                    if !r.fault.mute {
+                        unanswered += 1;
+                        if !r.fault.unanswered {
+                            r.fault.unanswered = true;
+                            record.summary.failures.push(FailureEvent {
+                                robot: r.id,
+                                step: k,
+                                time: t,
+                                kind: String::from("unanswered"),
+                            });
+                        }
+                    }
+                    r.drive.hold();
+                    r.outbox = None;
+                    r.solve_time_us = 0.0;
+                    r.fallback = false;
+                }
+            }
+        }
+        robots.par_iter_mut().for_each(|r| {
             let mut x = r.state;
             let mut sum = Torque::zeros();
             for j in 0..substeps {
-                let u = r.agent.torque(&x, j as f64 / substeps as f64);
+                let u = if r.fault.motors_off {
+                    Torque::zeros()
+                } else {
+                    let mut measured = x;
+                    measured.pose += Vector3::from(r.noise);
+                    r.drive.torque(&measured, j as f64 / substeps as f64)
+                };
                 sum += u;
                 x = r.plant.advance(&x, &u, t + j as f64 * h, h);
             }
@@ -348,7 +466,7 @@ pub fn run_with(
             .find(|r| !r.next.to_array().iter().all(|v| v.is_finite()))
         {
             return Err(SimError::Diverged {
-                robot: r.agent.id(),
+                robot: r.id,
                 step: k,
                 time: t,
             });
@@ -365,14 +483,16 @@ pub fn run_with(
     record.summary.consensus_error = consensus_stats(&record.consensus_error);
     record.summary.control = ControlStats::of(&record.torques, &record.states);
     record.summary.messages = network.map_or(perfect, |n| n.stats);
+    record.summary.messages.unanswered = unanswered;
     let mut times: Vec<f64> = record.solve_time_us.iter().flatten().copied().collect();
     record.summary.solve_time_us = TimingStats::from_samples(&mut times);
     record.summary.wall_time_s = wall.elapsed().as_secs_f64();
     Ok(record)
 }
 
-/// Sends the outboxes to the robots that hear them and fills the inboxes read at step `now`:
-/// through `network` when it has faults, else at once ([`deliver`], counted in `perfect`).
+/// Sends the outboxes (a robot that sent nothing has none) to the robots that hear them and
+/// fills the inboxes read at step `now`: through `network` when it has faults, else at once
+/// ([`deliver`], counted in `perfect`).
 fn exchange(
     robots: &mut [Robot],
     adjacency: &[Vec<usize>],
@@ -382,11 +502,9 @@ fn exchange(
 ) {
     match network {
         Some(net) => {
-            let outboxes: Vec<AgentMessage> = robots
-                .iter_mut()
-                .map(|r| std::mem::take(&mut r.outbox))
-                .collect();
-            let refs: Vec<&AgentMessage> = outboxes.iter().collect();
+            let outboxes: Vec<Option<AgentMessage>> =
+                robots.iter_mut().map(|r| r.outbox.take()).collect();
+            let refs: Vec<Option<&AgentMessage>> = outboxes.iter().map(Option::as_ref).collect();
             let mut inboxes: Vec<&mut Vec<AgentMessage>> =
                 robots.iter_mut().map(|r| &mut r.inbox).collect();
             net.exchange(now, &refs, adjacency, &mut inboxes);
@@ -395,8 +513,7 @@ fn exchange(
             }
         }
         None => {
-            deliver(robots, adjacency);
-            let n: u64 = adjacency.iter().map(|a| a.len() as u64).sum();
+            let n = deliver(robots, adjacency);
             perfect.sent += n;
             perfect.delivered += n;
             if n > 0 {
@@ -406,14 +523,31 @@ fn exchange(
     }
 }
 
-/// Fills every robot's inbox with its neighbours' outboxes (neighbours in index order).
-fn deliver(robots: &mut [Robot], adjacency: &[Vec<usize>]) {
+/// The age in steps of the oldest message in `inbox` read at step `now` (0 for none).
+fn oldest_age(inbox: &[AgentMessage], now: u64) -> u32 {
+    inbox
+        .iter()
+        .map(|m| (now + 1).saturating_sub(m.step).min(u64::from(u32::MAX)) as u32)
+        .max()
+        .unwrap_or(0)
+}
+
+/// Fills every robot's inbox with its neighbours' outboxes (neighbours in index order); returns
+/// the number of transmissions.
+fn deliver(robots: &mut [Robot], adjacency: &[Vec<usize>]) -> u64 {
+    let mut n = 0;
     for i in 0..robots.len() {
         let mut inbox = std::mem::take(&mut robots[i].inbox);
         inbox.clear();
-        inbox.extend(adjacency[i].iter().map(|&j| robots[j].outbox.clone()));
+        inbox.extend(
+            adjacency[i]
+                .iter()
+                .filter_map(|&j| robots[j].outbox.clone()),
+        );
+        n += inbox.len() as u64;
         robots[i].inbox = inbox;
     }
+    n
 }
 
 #[allow(clippy::too_many_arguments)]

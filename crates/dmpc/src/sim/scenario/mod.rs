@@ -22,6 +22,7 @@ use crate::reference::Reference;
 use crate::settings::PidSettings;
 use crate::settings::SqpSettings;
 use crate::settings::{CompensatorSettings, ControllerKind, DmpcSettings};
+use crate::sim::faults::{FailureSpec, SensingSettings};
 use crate::sim::network::NetworkSettings;
 use fields::{field_at, line_col, locate_field};
 use mwmr_model::{PlantSettings, RobotParams};
@@ -87,6 +88,10 @@ pub struct Scenario {
     pub compensator: CompensatorSettings,
     /// Network faults (lost and late messages); off by default.
     pub network: NetworkSettings,
+    /// Noise on the robots' measurements of their own poses; exact by default.
+    pub sensing: SensingSettings,
+    /// Robots that stop, fall silent or crash during the run; none by default.
+    pub failures: Vec<FailureSpec>,
     /// The paper's table of RMS errors this scenario reproduces (4, 7 or 10), if any; `compare`
     /// prints the paper's numbers beside ours when it is set.
     pub paper_table: Option<u32>,
@@ -112,6 +117,8 @@ impl Default for Scenario {
             pid: PidSettings::default(),
             compensator: CompensatorSettings::default(),
             network: NetworkSettings::default(),
+            sensing: SensingSettings::default(),
+            failures: Vec::new(),
             paper_table: None,
         }
     }

@@ -10,6 +10,9 @@ const MAX_DELAY_STEPS: u32 = 1000;
 
 /// Largest PSO budget per agent-step (`particles × iterations`): a second or more per solve.
 const MAX_EVALUATIONS: usize = 1_000_000;
+/// Largest sensing noise (standard deviations): far beyond any sensor, short of absurd.
+const MAX_POSITION_NOISE: f64 = 100.0;
+const MAX_HEADING_NOISE: f64 = 10.0;
 use crate::messages::RobotId;
 use crate::obstacle::Obstacle;
 use crate::reference::{PathSegment, Reference};
@@ -60,6 +63,7 @@ impl Scenario {
         }
         self.validate_settings()?;
         self.validate_robots(&mut warnings)?;
+        self.validate_faults()?;
         self.validate_formation(&mut warnings)?;
         self.validate_reference(&mut warnings)?;
         self.validate_obstacles(&mut warnings)?;
@@ -416,6 +420,40 @@ impl Scenario {
                 self.robots[leader].id, self.dmpc.detection_range
             ));
         }
+    }
+}
+
+impl Scenario {
+    /// `[sensing]` and `[[failures]]` (after the robots, whose ids the failures name).
+    fn validate_faults(&self) -> Result<(), ScenarioError> {
+        let s = &self.sensing;
+        non_negative("sensing.position_noise", s.position_noise)?;
+        within(
+            "sensing.position_noise",
+            s.position_noise,
+            MAX_POSITION_NOISE,
+        )?;
+        non_negative("sensing.heading_noise", s.heading_noise)?;
+        within("sensing.heading_noise", s.heading_noise, MAX_HEADING_NOISE)?;
+        for (i, f) in self.failures.iter().enumerate() {
+            if !self.robots.iter().any(|r| r.id == f.robot) {
+                return Err(ScenarioError::at_field(
+                    format!("failures[{i}].robot"),
+                    format!("the id of one of the scenario's robots, found {}", f.robot),
+                ));
+            }
+            non_negative(&format!("failures[{i}].time"), f.time)?;
+            if f.time > self.duration {
+                return Err(ScenarioError::at_field(
+                    format!("failures[{i}].time"),
+                    format!(
+                        "a time within the run (at most duration = {} s), found {} s",
+                        self.duration, f.time
+                    ),
+                ));
+            }
+        }
+        Ok(())
     }
 }
 

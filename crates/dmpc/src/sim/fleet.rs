@@ -1,0 +1,251 @@
+//! The agents' side of the closed loop, and the boundary between them and the world.
+//!
+//! Each step the world ([`crate::sim::run`]) hands every robot's agent an [`AgentInput`]: its
+//! own sampled state, the messages it holds, and the robots it senses within `R_det`. The agent
+//! answers with an [`AgentReply`]: the setpoint of its drive loop and its message for the next
+//! step. A [`Fleet`] is whatever carries those inputs and replies: [`MemoryFleet`] runs every
+//! [`RobotAgent`] in this process (rayon across agents); a fleet of separate processes plugs in
+//! through the same trait. A [`RobotAgent`] holds only what a robot would: the scenario's
+//! settings, obstacles and formation, the reference if it leads, and what it is sent.
+
+use crate::agent::Agent;
+use crate::compensator::DriveCommand;
+use crate::controller::{Controller, Observation, SolveStatus};
+use crate::messages::{AgentMessage, RobotId};
+use crate::obstacle::Obstacle;
+use crate::settings::ControllerKind;
+use crate::sim::error::SimError;
+use crate::sim::run::build_controller;
+use crate::sim::scenario::Scenario;
+use mwmr_model::{RobotModel, State};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+
+/// What robot `i`'s agent is given at step `k`.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct AgentInput<'a> {
+    /// The step `k`.
+    pub step: u64,
+    /// The robot's own sampled (measured) state `x_i(k)`.
+    pub state: &'a State,
+    /// The messages it holds (the freshest of each sender heard, sender order).
+    pub inbox: &'a [AgentMessage],
+    /// The other robots within `R_det`, at their sensed positions, by index order.
+    pub sensed: &'a [SensedRobot],
+}
+
+/// A robot sensed within `R_det`: where it is, with no plan.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SensedRobot {
+    /// Its id.
+    pub id: RobotId,
+    /// Its sensed position (m).
+    pub position: [f64; 2],
+}
+
+/// An agent's answer to one step.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AgentReply {
+    /// The setpoint of the robot's drive loop for this period.
+    pub command: DriveCommand,
+    /// The message for step `k + 1`.
+    pub message: AgentMessage,
+    /// Wall time of the solve (µs). Not deterministic.
+    pub solve_time_us: f64,
+    /// Whether the solver fell back to the shifted previous plan.
+    pub fallback: bool,
+}
+
+/// Carries the world's inputs to the agents and their replies back.
+pub trait Fleet {
+    /// The `k = 0` announcements (Algorithm 1, line 2) from the initial `states`, in robot order.
+    ///
+    /// ## Errors
+    /// A transport that cannot reach its agents.
+    fn announce(&mut self, states: &[State]) -> Result<Vec<AgentMessage>, SimError>;
+
+    /// Robot `i` answers from `inputs[i]` into `replies[i]`. `inputs[i] = None`: the world sends
+    /// it nothing (it has failed); `replies[i] = None`: it did not answer (the world holds its
+    /// drive's torque and counts the step unanswered).
+    ///
+    /// ## Errors
+    /// A transport that fails as a whole (a lone unanswered agent is a `None` reply, not an error).
+    fn step(
+        &mut self,
+        inputs: &[Option<AgentInput<'_>>],
+        replies: &mut [Option<AgentReply>],
+    ) -> Result<(), SimError>;
+}
+
+/// One robot's agent with what it knows of the scenario.
+#[derive(Debug)]
+pub struct RobotAgent {
+    agent: Agent,
+    index: usize,
+    leader: bool,
+    sample_time: f64,
+    /// The scenario's obstacles, then this step's sensed robots that sent no plan.
+    obstacles: Vec<Obstacle>,
+    /// Radius of the disc a sensed robot without a plan is avoided as: the robot pair's
+    /// `R_coll` less the obstacle margin `R_obs` (so the obstacle safety condition is the robots').
+    sensed_radius: f64,
+}
+
+impl RobotAgent {
+    /// The agent of the robot at `index` in `scenario` with `controller`.
+    ///
+    /// ## Errors
+    /// An index out of range or an invalid robot model.
+    pub fn new(
+        scenario: &Scenario,
+        index: usize,
+        controller: Box<dyn Controller>,
+    ) -> Result<Self, SimError> {
+        let spec = robot_spec(scenario, index)?;
+        let model = RobotModel::new(scenario.robot.clone())?;
+        let sample_time = model.params().sample_time;
+        let mut agent = Agent::new(
+            spec.id,
+            spec.leader,
+            controller,
+            model,
+            scenario.dmpc.integrator,
+            scenario.dmpc.horizon,
+        );
+        agent.set_reference_relay(scenario.dmpc.reference_relay_gain > 0.0);
+        Ok(Self {
+            agent,
+            index,
+            leader: spec.leader,
+            sample_time,
+            obstacles: scenario.obstacles.clone(),
+            sensed_radius: (scenario.dmpc.r_coll - scenario.dmpc.r_obs).max(0.0),
+        })
+    }
+
+    /// The agent of the robot at `index` with a controller of `kind` seeded from the run `seed`.
+    ///
+    /// ## Errors
+    /// As [`RobotAgent::new`], and the controller's setting errors.
+    pub fn for_robot(
+        scenario: &Scenario,
+        index: usize,
+        kind: ControllerKind,
+        seed: u64,
+    ) -> Result<Self, SimError> {
+        let spec = robot_spec(scenario, index)?;
+        let model = RobotModel::new(scenario.robot.clone())?;
+        let controller = build_controller(kind, scenario, spec.id, model, seed)?;
+        Self::new(scenario, index, controller)
+    }
+
+    /// The robot's id.
+    pub fn id(&self) -> RobotId {
+        self.agent.id()
+    }
+
+    /// The `k = 0` announcement from the initial `state`.
+    pub fn announce(&mut self, scenario: &Scenario, state: &State) -> AgentMessage {
+        let offset = scenario
+            .formation
+            .offset_at(self.index, 0.0)
+            .unwrap_or([0.0; 2]);
+        self.agent.initial_message(state, offset)
+    }
+
+    /// Solves step `input.step` and builds the next message.
+    pub fn answer(&mut self, scenario: &Scenario, input: &AgentInput<'_>) -> AgentReply {
+        let time = input.step as f64 * self.sample_time;
+        let offset = scenario
+            .formation
+            .offset_at(self.index, time)
+            .unwrap_or([0.0; 2]);
+        // A robot it senses but holds no plan of (silent, crashed, or its messages lost) is
+        // avoided as an obstacle where it stands.
+        self.obstacles.truncate(scenario.obstacles.len());
+        for s in input.sensed {
+            if !input.inbox.iter().any(|m| m.sender == s.id) {
+                self.obstacles.push(Obstacle::Circle {
+                    center: s.position,
+                    radius: self.sensed_radius,
+                });
+            }
+        }
+        let obs = Observation {
+            id: self.agent.id(),
+            step: input.step,
+            time,
+            state: input.state,
+            offset,
+            reference: if self.leader {
+                scenario.reference.as_ref()
+            } else {
+                None
+            },
+            inbox: input.inbox,
+            obstacles: &self.obstacles,
+        };
+        let out = self.agent.step(&obs);
+        AgentReply {
+            command: out.command,
+            message: self.agent.outgoing(input.step + 1),
+            solve_time_us: out.solve_time_us,
+            fallback: out.stats.status == SolveStatus::Fallback,
+        }
+    }
+}
+
+fn robot_spec(
+    scenario: &Scenario,
+    index: usize,
+) -> Result<&crate::sim::scenario::RobotSpec, SimError> {
+    scenario.robots.get(index).ok_or_else(|| {
+        SimError::Scenario(crate::sim::scenario::ScenarioError::at_field(
+            "robots",
+            "an index within the scenario's robots",
+        ))
+    })
+}
+
+/// Every agent in this process, stepped in parallel (rayon); per-agent work reads only that
+/// agent's data, so results do not depend on the thread count.
+#[derive(Debug)]
+pub struct MemoryFleet<'s> {
+    scenario: &'s Scenario,
+    agents: Vec<RobotAgent>,
+}
+
+impl<'s> MemoryFleet<'s> {
+    /// A fleet of `agents`, in robot order.
+    pub fn new(scenario: &'s Scenario, agents: Vec<RobotAgent>) -> Self {
+        Self { scenario, agents }
+    }
+}
+
+impl Fleet for MemoryFleet<'_> {
+    fn announce(&mut self, states: &[State]) -> Result<Vec<AgentMessage>, SimError> {
+        let scenario = self.scenario;
+        Ok(self
+            .agents
+            .iter_mut()
+            .zip(states)
+            .map(|(a, s)| a.announce(scenario, s))
+            .collect())
+    }
+
+    fn step(
+        &mut self,
+        inputs: &[Option<AgentInput<'_>>],
+        replies: &mut [Option<AgentReply>],
+    ) -> Result<(), SimError> {
+        let scenario = self.scenario;
+        self.agents
+            .par_iter_mut()
+            .zip(inputs.par_iter())
+            .zip(replies.par_iter_mut())
+            .for_each(|((agent, input), reply)| {
+                *reply = input.as_ref().map(|i| agent.answer(scenario, i));
+            });
+        Ok(())
+    }
+}
