@@ -45,6 +45,28 @@ pub struct AgentMessage {
 }
 
 impl AgentMessage {
+    /// Whether read at step `now` it is older than the one step of the paper's network.
+    pub fn is_stale(&self, now: u64) -> bool {
+        self.step < now
+    }
+
+    /// Shifts the assumed positions so that the one for step `now` is `position` (where the
+    /// sender is sensed): a late plan keeps its shape and is placed where its sender really is.
+    pub fn reanchor(&mut self, now: u64, position: [f64; 2]) {
+        let Some(last) = self.states.len().checked_sub(1) else {
+            return;
+        };
+        let i = (now.saturating_sub(self.step) as usize).min(last);
+        let (dx, dy) = (
+            position[0] - self.states[i][0],
+            position[1] - self.states[i][1],
+        );
+        for x in &mut self.states {
+            x[0] += dx;
+            x[1] += dy;
+        }
+    }
+
     /// The relayed reference estimate at absolute step `now + s`, read like the assumed
     /// trajectories (an older message is shifted by its age); past its end the last two samples
     /// are extrapolated at a constant rate. `None` if the message carries no estimate.

@@ -181,11 +181,13 @@ fn out_writes_every_file_and_no_temporaries() {
         header.starts_with("step,time,robot,x,y,theta,vx,vy,omega"),
         "{header}"
     );
-    assert!(header.ends_with(",e_theta,nearest"), "{header}");
-    // Robot 1's nearest neighbour at t = 0: robots 2 and 3 start at (−0.6, ±0.5), √0.61 m away.
+    assert!(header.ends_with(",e_theta,nearest,message_age"), "{header}");
+    // Robot 1's nearest neighbour at t = 0: robots 2 and 3 start at (−0.6, ±0.5), √0.61 m away;
+    // the messages it reads at step 0 are the announcements, one step old on this network.
     let first: Vec<&str> = csv.lines().nth(1).expect("a row").split(',').collect();
-    let near: f64 = first.last().expect("nearest").parse().expect("a number");
+    let near: f64 = first[first.len() - 2].parse().expect("a number");
     assert!((near - 0.61f64.sqrt()).abs() < 1e-12, "{near}");
+    assert_eq!(first.last(), Some(&"1"));
     assert_eq!(lines.count(), 41 * 3);
     let svg = std::fs::read_to_string(dir.join("trajectories.svg")).expect("svg");
     assert!(svg.starts_with("<svg") || svg.contains("<svg"));

@@ -142,6 +142,10 @@ pub struct DmpcSettings {
     /// A neighbour whose freshest message is older than this many steps is no longer a
     /// formation neighbour (only with network faults; docs/scenarios.md, `[network]`). Default 10.
     pub message_timeout_steps: u32,
+    /// A message read more than one step after it was built is shifted so that its assumed
+    /// position now is where its sender is sensed (default true; docs/paper-map.md, "Faults").
+    /// On the paper's network every message is one step old and this changes nothing.
+    pub reanchor_stale_plans: bool,
 }
 
 /// How a neighbour's assumed heading enters the desired state (31)
@@ -184,6 +188,7 @@ impl Default for DmpcSettings {
             pso_penalty_smoothing: 0.05,
             pso_line_search: true,
             message_timeout_steps: 10,
+            reanchor_stale_plans: true,
         }
     }
 }

@@ -117,6 +117,14 @@ pub(crate) struct FaultState {
     pub unanswered: bool,
 }
 
+impl FaultState {
+    /// Whether the robot is out of service: its errors leave the RMS, and only violations that
+    /// involve a robot still in service count.
+    pub fn failed(&self) -> bool {
+        self.motors_off || self.mute || self.unanswered
+    }
+}
+
 /// The failures taking effect at sample `step` (time `t`, period `t_s`), as `(robot index,
 /// kind)`: those with `time` in `(t − t_s, t]` (at `step` 0: `time ≤ 0`).
 pub(crate) fn failures_at<'a>(

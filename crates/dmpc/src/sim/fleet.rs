@@ -89,6 +89,14 @@ pub struct RobotAgent {
     /// Radius of the disc a sensed robot without a plan is avoided as: the robot pair's
     /// `R_coll` less the obstacle margin `R_obs` (so the obstacle safety condition is the robots').
     sensed_radius: f64,
+    /// Whether stale messages are placed where their senders are sensed, and their copies.
+    reanchor: bool,
+    reanchored: Vec<AgentMessage>,
+    /// The robots sensed at the previous step (their motion estimates the next), and the
+    /// horizon's duration `N_p·t_s` (s).
+    last_sensed: Vec<SensedRobot>,
+    last_step: Option<u64>,
+    horizon_time: f64,
 }
 
 impl RobotAgent {
@@ -120,6 +128,11 @@ impl RobotAgent {
             sample_time,
             obstacles: scenario.obstacles.clone(),
             sensed_radius: (scenario.dmpc.r_coll - scenario.dmpc.r_obs).max(0.0),
+            reanchor: scenario.dmpc.reanchor_stale_plans,
+            reanchored: Vec::new(),
+            last_sensed: Vec::new(),
+            last_step: None,
+            horizon_time: scenario.dmpc.horizon as f64 * sample_time,
         })
     }
 
@@ -161,15 +174,44 @@ impl RobotAgent {
             .offset_at(self.index, time)
             .unwrap_or([0.0; 2]);
         // A robot it senses but holds no plan of (silent, crashed, or its messages lost) is
-        // avoided as an obstacle where it stands.
+        // avoided as a disc covering where it goes over the horizon at its sensed velocity
+        // (from its last two sensed positions; at rest when first sensed).
         self.obstacles.truncate(scenario.obstacles.len());
+        let consecutive = self.last_step == input.step.checked_sub(1);
         for s in input.sensed {
-            if !input.inbox.iter().any(|m| m.sender == s.id) {
-                self.obstacles.push(Obstacle::Circle {
-                    center: s.position,
-                    radius: self.sensed_radius,
-                });
+            if input.inbox.iter().any(|m| m.sender == s.id) {
+                continue;
             }
+            let previous = consecutive
+                .then(|| self.last_sensed.iter().find(|p| p.id == s.id))
+                .flatten();
+            let (vx, vy) = previous.map_or((0.0, 0.0), |p| {
+                (
+                    (s.position[0] - p.position[0]) / self.sample_time,
+                    (s.position[1] - p.position[1]) / self.sample_time,
+                )
+            });
+            let half = 0.5 * self.horizon_time;
+            self.obstacles.push(Obstacle::Circle {
+                center: [s.position[0] + vx * half, s.position[1] + vy * half],
+                radius: self.sensed_radius + vx.hypot(vy) * half,
+            });
+        }
+        self.last_sensed.clear();
+        self.last_sensed.extend_from_slice(input.sensed);
+        self.last_step = Some(input.step);
+        let mut inbox = input.inbox;
+        if self.reanchor && inbox.iter().any(|m| m.is_stale(input.step)) {
+            self.reanchored.clear();
+            self.reanchored.extend_from_slice(input.inbox);
+            for m in &mut self.reanchored {
+                if let Some(s) = input.sensed.iter().find(|s| s.id == m.sender)
+                    && m.is_stale(input.step)
+                {
+                    m.reanchor(input.step, s.position);
+                }
+            }
+            inbox = &self.reanchored;
         }
         let obs = Observation {
             id: self.agent.id(),
@@ -182,7 +224,7 @@ impl RobotAgent {
             } else {
                 None
             },
-            inbox: input.inbox,
+            inbox,
             obstacles: &self.obstacles,
         };
         let out = self.agent.step(&obs);

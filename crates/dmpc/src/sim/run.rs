@@ -572,14 +572,18 @@ fn record_sample(
     for (i, robot) in robots.iter().enumerate() {
         let d = Pose::new(r.x + offsets[i][0], r.y + offsets[i][1], r.z);
         let e = pose_error(&robot.state.pose, &d);
-        rms.add([e.x, e.y, e.z]);
+        // A failed robot no longer tracks anything, nor answers for where it drifts.
+        let in_service = !robot.fault.failed();
+        if in_service {
+            rms.add([e.x, e.y, e.z]);
+        }
         desired.push(d);
         errors.push(e);
         let p = nalgebra::Vector2::new(positions[i][0], positions[i][1]);
         let mut min_c = f64::INFINITY;
         for o in &scenario.obstacles {
             let c = o.clearance(&p);
-            if c < r_obs {
+            if c < r_obs && in_service {
                 record.summary.safety_violations += 1;
             }
             min_c = min_c.min(c);
@@ -602,7 +606,7 @@ fn record_sample(
                 + (positions[i][1] - positions[j][1]).powi(2))
             .sqrt();
             nearest[i] = nearest[i].min(d);
-            if i < j && d < r_coll {
+            if i < j && d < r_coll && !(robots[i].fault.failed() && robots[j].fault.failed()) {
                 close += 1;
             }
         }
