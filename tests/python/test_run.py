@@ -78,6 +78,7 @@ def test_arrays_have_the_documented_shapes(path: Path) -> None:
         "clearances": (n + 1, m),
         "consensus_error": (n + 1,),
         "solve_time_us": (n, m),
+        "message_age": (n, m),
     }
     for name, shape in shapes.items():
         a = getattr(r, name)
@@ -105,6 +106,26 @@ def test_arrays_have_the_documented_shapes(path: Path) -> None:
     assert r.summary["min_robot_distance"] == pytest.approx(r.nearest.min())
     limit = s.robot.torque_max
     assert np.all(np.abs(r.torques) <= limit + 1e-12)
+    # The paper's network: every message read is one step old (0: nothing heard).
+    assert np.isin(r.message_age, [0.0, 1.0]).all()
+    assert r.summary["failures"] == []
+
+
+def test_a_crash_is_named_in_the_summary_and_the_robot_stops_pushing() -> None:
+    root = Path(__file__).resolve().parents[2]
+    s = mwmr.Scenario.load(root / "scenarios" / "faults" / "example1-crash.toml")
+    s.duration = 5.0
+    assert s.failures == [{"robot": 1, "time": 4.0, "kind": "crash"}]
+    s.sensing.position_noise = 0.005
+    r = mwmr.run(s, controller="pid")
+    assert r.summary["failures"] == [{"robot": 1, "step": 160, "time": 4.0, "kind": "crash"}]
+    # Motors off from step 160: the leader's applied torque is zero, the others' is not.
+    assert np.all(r.torques[160:, 0] == 0.0)
+    assert np.any(r.torques[160:, 1:] != 0.0)
+    assert r.summary["safety_violations"] == 0
+    with pytest.raises(ValueError, match=r"failures\[0\]\.robot"):
+        s.set("failures", [{"robot": 99, "time": 1.0, "kind": "stop"}])
+        s.validate()
 
 
 def test_errors_and_velocities_are_derived_from_the_poses_and_wheels() -> None:

@@ -178,6 +178,26 @@ fn trajectories(scenario: &Scenario, r: &RunRecord) -> Result<String> {
                 }))
                 .map_err(err)?;
         }
+        // Failures: a cross where the robot was when it failed, labelled with its kind.
+        for f in &r.summary.failures {
+            let Some(i) = r.robot_ids.iter().position(|&id| id == f.robot) else {
+                continue;
+            };
+            let Some(s) = r.states.get(f.step).and_then(|row| row.get(i)) else {
+                continue;
+            };
+            let p = (s.pose.x, s.pose.y);
+            chart
+                .draw_series(std::iter::once(Cross::new(p, 6, RED.stroke_width(2))))
+                .map_err(err)?;
+            chart
+                .draw_series(std::iter::once(Text::new(
+                    format!("{} {} at {:.2} s", f.robot, f.kind, f.time),
+                    p,
+                    ("sans-serif", 12).into_font().color(&RED),
+                )))
+                .map_err(err)?;
+        }
         chart
             .configure_series_labels()
             .background_style(WHITE.mix(0.8))
