@@ -186,16 +186,13 @@ fn trajectories(scenario: &Scenario, r: &RunRecord) -> Result<String> {
             let Some(s) = r.states.get(f.step).and_then(|row| row.get(i)) else {
                 continue;
             };
-            let p = (s.pose.x, s.pose.y);
+            let label = format!("MWMR-{}: {} at {:.2} s", f.robot, f.kind, f.time);
             chart
-                .draw_series(std::iter::once(Cross::new(p, 6, RED.stroke_width(2))))
-                .map_err(err)?;
-            chart
-                .draw_series(std::iter::once(Text::new(
-                    format!("{} {} at {:.2} s", f.robot, f.kind, f.time),
-                    p,
-                    ("sans-serif", 12).into_font().color(&RED),
-                )))
+                .draw_series(std::iter::once(
+                    EmptyElement::at((s.pose.x, s.pose.y))
+                        + Cross::new((0, 0), 6, RED.stroke_width(2))
+                        + Text::new(label, (9, -6), ("sans-serif", 12).into_font().color(&RED)),
+                ))
                 .map_err(err)?;
         }
         chart
