@@ -50,6 +50,28 @@ impl AgentMessage {
         self.step < now
     }
 
+    /// The assumed state `x̂(now + s)`, read like (24): an older message is shifted by its age,
+    /// and past its end the pose goes on at the rate of its last two states (wheel speeds held),
+    /// rather than stopping where the plan ends. `None` if the message has no states.
+    pub fn state_at(&self, now: u64, s: usize) -> Option<[f64; 7]> {
+        let n = self.states.len();
+        let last = *self.states.last()?;
+        let i = (now.saturating_sub(self.step) as usize).saturating_add(s);
+        if i < n {
+            return Some(self.states[i]);
+        }
+        if n == 1 {
+            return Some(last);
+        }
+        let prev = self.states[n - 2];
+        let k = (i - (n - 1)) as f64;
+        let mut x = last;
+        for a in 0..3 {
+            x[a] += k * (last[a] - prev[a]);
+        }
+        Some(x)
+    }
+
     /// Shifts the assumed positions so that the one for step `now` is `position` (where the
     /// sender is sensed): a late plan keeps its shape and is placed where its sender really is.
     pub fn reanchor(&mut self, now: u64, position: [f64; 2]) {
@@ -107,4 +129,39 @@ pub fn best_reference(inbox: &[AgentMessage]) -> Option<&AgentMessage> {
         .iter()
         .filter(|m| !m.reference.is_empty())
         .min_by_key(|m| m.hops)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn along_x(step: u64) -> AgentMessage {
+        AgentMessage {
+            step,
+            states: (0..3)
+                .map(|i| [i as f64, 0.5 * i as f64, 0.1, 1.0, 2.0, 3.0, 4.0])
+                .collect(),
+            ..AgentMessage::default()
+        }
+    }
+
+    #[test]
+    fn a_late_plan_goes_on_at_its_last_rate_past_its_end() {
+        let m = along_x(5);
+        assert_eq!(m.state_at(5, 1).map(|x| x[0]), Some(1.0));
+        // Two steps late: s = 1 reads index 3, one past the end: x = 2 + 1, y = 1 + 0.5.
+        let x = m.state_at(7, 1).expect("states");
+        assert_eq!(&x[..3], &[3.0, 1.5, 0.1]);
+        assert_eq!(&x[3..], &[1.0, 2.0, 3.0, 4.0]);
+        assert_eq!(AgentMessage::default().state_at(0, 0), None);
+    }
+
+    #[test]
+    fn reanchoring_moves_the_plan_to_the_sensed_position() {
+        let mut m = along_x(5);
+        m.reanchor(6, [10.0, 20.0]);
+        assert_eq!(m.states[1][..2], [10.0, 20.0]);
+        assert_eq!(m.states[2][..2], [11.0, 20.5]);
+        assert!(m.is_stale(6) && !m.is_stale(5));
+    }
 }

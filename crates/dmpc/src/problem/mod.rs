@@ -316,17 +316,13 @@ impl Problem {
             let mut sum = Vector3::zeros();
             let mut count = 0.0;
             for msg in obs.inbox {
-                let idx = message_index(msg.step, obs.step, s + 1, msg.states.len());
-                let x = msg.states.get(idx).copied().unwrap_or([0.0; 7]);
+                let x = msg.state_at(obs.step, s + 1).unwrap_or([0.0; 7]);
                 self.neighbour_positions.push(Vector2::new(x[0], x[1]));
                 let h_j = Vector2::new(msg.offset[0], msg.offset[1]);
                 let p = Vector2::new(x[0], x[1]) + h_i - h_j;
                 let theta_j = match self.neighbour_heading {
                     NeighbourHeading::Trajectory => x[2],
-                    NeighbourHeading::Hold => {
-                        let first = message_index(msg.step, obs.step, 1, msg.states.len());
-                        msg.states.get(first).map_or(x[2], |f| f[2])
-                    }
+                    NeighbourHeading::Hold => msg.state_at(obs.step, 1).map_or(x[2], |f| f[2]),
                 };
                 sum += Vector3::new(p.x, p.y, wrap_angle(theta_j - theta_i));
                 count += 1.0;
@@ -491,13 +487,6 @@ impl Problem {
         }
         sum
     }
-}
-
-/// Index into a message's `states` for absolute step `now + s`, given that the message's
-/// trajectory starts at step `msg_step`; clamped to the last state.
-pub fn message_index(msg_step: u64, now: u64, s: usize, len: usize) -> usize {
-    let lag = now.saturating_sub(msg_step) as usize;
-    (lag + s).min(len.saturating_sub(1))
 }
 
 #[cfg(test)]
