@@ -72,6 +72,14 @@ impl AgentMessage {
         Some(x)
     }
 
+    /// As [`state_at`](Self::state_at), but held at the last state past the end.
+    pub fn state_held_at(&self, now: u64, s: usize) -> Option<[f64; 7]> {
+        let i = (now.saturating_sub(self.step) as usize).saturating_add(s);
+        self.states
+            .get(i.min(self.states.len().checked_sub(1)?))
+            .copied()
+    }
+
     /// Shifts the assumed positions so that the one for step `now` is `position` (where the
     /// sender is sensed): a late plan keeps its shape and is placed where its sender really is.
     pub fn reanchor(&mut self, now: u64, position: [f64; 2]) {
@@ -153,6 +161,7 @@ mod tests {
         let x = m.state_at(7, 1).expect("states");
         assert_eq!(&x[..3], &[3.0, 1.5, 0.1]);
         assert_eq!(&x[3..], &[1.0, 2.0, 3.0, 4.0]);
+        assert_eq!(m.state_held_at(7, 1), Some(m.states[2]));
         assert_eq!(AgentMessage::default().state_at(0, 0), None);
     }
 

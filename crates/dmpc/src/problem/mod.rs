@@ -317,7 +317,11 @@ impl Problem {
             let mut count = 0.0;
             for msg in obs.inbox {
                 let x = msg.state_at(obs.step, s + 1).unwrap_or([0.0; 7]);
-                self.neighbour_positions.push(Vector2::new(x[0], x[1]));
+                // Collisions are checked against the plan as sent, held at its end: a late
+                // plan's tail is a guess, and held it keeps the neighbour where it planned to be.
+                let held = msg.state_held_at(obs.step, s + 1).unwrap_or([0.0; 7]);
+                self.neighbour_positions
+                    .push(Vector2::new(held[0], held[1]));
                 let h_j = Vector2::new(msg.offset[0], msg.offset[1]);
                 let p = Vector2::new(x[0], x[1]) + h_i - h_j;
                 let theta_j = match self.neighbour_heading {
