@@ -1,83 +1,111 @@
-//! No input makes the scenario loader panic: random bytes, and random mutations of the example
-//! files (byte flips, deletions, duplicated lines, numbers replaced by extremes).
+//! Bad input never makes the loader or a run panic, every rejection names a field or a position,
+//! and no accepted scenario runs to NaN (issue 17): a sample of the fuzz harness's cases
+//! (`examples/fuzz_scenarios`, whose mutators and rules this test includes by path), random
+//! bytes, and the harness's independence of the thread count. docs/testing.md has the rules.
 
-mod common;
+#[allow(dead_code)]
+#[path = "../examples/fuzz_scenarios/check.rs"]
+mod check;
+#[allow(dead_code)]
+#[path = "../examples/fuzz_scenarios/mutate.rs"]
+mod mutate;
 
-use common::example_path;
-use mwmr_dmpc::Scenario;
+use check::{Tally, run_cases};
+use mutate::Corpus;
 use proptest::prelude::*;
+use std::sync::OnceLock;
 
-fn examples() -> Vec<String> {
-    (1..=3)
-        .map(|n| std::fs::read_to_string(example_path(n)).expect("example file"))
-        .collect()
+/// Cases of the sample: the first 10⁴ cases of seed 0 (about a minute in the dev profile on two
+/// cores, docs/testing.md); `MWMR_FUZZ_CASES` changes it.
+const SAMPLE: u64 = 10_000;
+
+fn corpus() -> &'static Corpus {
+    static CORPUS: OnceLock<Corpus> = OnceLock::new();
+    CORPUS.get_or_init(|| {
+        Corpus::load(&std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios"))
+    })
 }
 
-fn load_and_validate(text: &str) {
-    if let Ok(s) = Scenario::from_toml_str(text, "fuzz.toml") {
-        // A loaded scenario is valid, serialises, and its derived quantities are defined.
-        let _ = s.validate().expect("a loaded scenario validates");
-        let _ = s.to_toml_string();
-        let _ = s.steps();
-    }
+fn assert_clean(t: &Tally) {
+    let shown: Vec<String> = t
+        .findings
+        .iter()
+        .take(5)
+        .map(|f| {
+            format!(
+                "case {} ({}, from {}): {}\n--- mutant ---\n{}",
+                f.case,
+                f.kind,
+                f.base,
+                f.message,
+                f.text.chars().take(3000).collect::<String>()
+            )
+        })
+        .collect();
+    assert_eq!(
+        t.panics + t.violations,
+        0,
+        "{} panics, {} violations; replay one with `cargo run --release -p mwmr-dmpc --example \
+         fuzz_scenarios -- --from N --cases 1`:\n{}",
+        t.panics,
+        t.violations,
+        shown.join("\n\n")
+    );
 }
 
-const EXTREMES: &[&str] = &[
-    "nan",
-    "inf",
-    "-inf",
-    "0",
-    "-0.0",
-    "1e308",
-    "-1e308",
-    "1e-320",
-    "18446744073709551615",
-    "-1",
-    "\"x\"",
-    "[]",
-    "{}",
-    "true",
-];
+#[test]
+fn a_sample_of_the_fuzz_cases_finds_nothing() {
+    let cases = std::env::var("MWMR_FUZZ_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(SAMPLE);
+    let t = run_cases(corpus(), 0, 0..cases);
+    eprintln!(
+        "{} cases: {} accepted ({} runs), {} rejected (syntax {}, schema {}, validation {})",
+        t.cases,
+        t.accepted,
+        t.runs(),
+        t.rejected(),
+        t.rejected_syntax,
+        t.rejected_schema,
+        t.rejected_validation
+    );
+    assert_clean(&t);
+    assert_eq!(t.cases, cases);
+    // The sample exercises every stage: a fuzzer that only makes syntax errors tests little.
+    assert!(t.accepted > cases / 20 && t.runs() > 0, "{t:?}");
+    assert!(t.rejected_syntax > 0 && t.rejected_schema > 0 && t.rejected_validation > 0);
+}
+
+#[test]
+fn the_tally_does_not_depend_on_the_thread_count() {
+    let on = |threads| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("a pool")
+            .install(|| run_cases(corpus(), 7, 0..300))
+    };
+    let (one, two) = (on(1), on(2));
+    assert_eq!(one.digest, two.digest);
+    assert_eq!(
+        (one.accepted, one.rejected(), one.runs()),
+        (two.accepted, two.rejected(), two.runs())
+    );
+}
 
 proptest! {
     #![proptest_config(ProptestConfig { cases: 256, .. ProptestConfig::default() })]
 
+    /// Text that is not a scenario at all is rejected with a located error, never a panic.
     #[test]
-    fn random_bytes_never_panic(bytes in proptest::collection::vec(any::<u8>(), 0..400)) {
-        load_and_validate(&String::from_utf8_lossy(&bytes));
-    }
-
-    #[test]
-    fn mutated_examples_never_panic(
-        which in 0usize..3,
-        edits in proptest::collection::vec((any::<u16>(), 0u8..4, any::<u8>(), 0usize..EXTREMES.len()), 1..6),
-    ) {
-        let mut text = examples()[which].clone().into_bytes();
-        for (pos, kind, byte, ext) in edits {
-            if text.is_empty() { break; }
-            let i = pos as usize % text.len();
-            match kind {
-                0 => text[i] = byte,
-                1 => { text.remove(i); }
-                2 => {
-                    // Replace the number (or word) starting at or after i by an extreme value.
-                    let s = String::from_utf8_lossy(&text).into_owned();
-                    let start = s[..].char_indices().map(|(k, _)| k).find(|&k| k >= i && s[k..].starts_with(|c: char| c.is_ascii_digit() || c == '-'));
-                    if let Some(st) = start {
-                        let end = s[st..].find(|c: char| !(c.is_ascii_alphanumeric() || c == '.' || c == '-' || c == '+')).map_or(s.len(), |e| st + e);
-                        text = format!("{}{}{}", &s[..st], EXTREMES[ext], &s[end..]).into_bytes();
-                    }
-                }
-                _ => {
-                    // Duplicate the line containing i.
-                    let s = String::from_utf8_lossy(&text).into_owned();
-                    let i = (0..=i.min(s.len())).rev().find(|&k| s.is_char_boundary(k)).unwrap_or(0);
-                    let ls = s[..i].rfind('\n').map_or(0, |k| k + 1);
-                    let le = s[i..].find('\n').map_or(s.len(), |k| i + k);
-                    text = format!("{}\n{}", &s[..le], &s[ls..]).into_bytes();
-                }
-            }
+    fn random_bytes_are_rejected_with_a_position(bytes in proptest::collection::vec(any::<u8>(), 0..400)) {
+        let text = String::from_utf8_lossy(&bytes);
+        if let Err(e) = mwmr_dmpc::Scenario::from_toml_str(&text, "random.toml") {
+            prop_assert!(
+                e.message.starts_with("random.toml:") && (e.line().is_some() || e.field().is_some()),
+                "{}", e.message
+            );
         }
-        load_and_validate(&String::from_utf8_lossy(&text));
     }
 }
