@@ -57,7 +57,7 @@ pub use dynamics::RobotModel;
 pub use error::ModelError;
 pub use integrator::Integrator;
 pub use kinematics::{pose_error, rotation, rotation_derivative, wrap_angle};
-pub use params::RobotParams;
+pub use params::{MAX_MAGNITUDE, MIN_POSITIVE, RobotParams};
 pub use plant::{MAX_SUBSTEPS, Plant, PlantSettings};
 pub use state::{Pose, State, Torque, WheelSpeeds};
 pub use uncertainty::{MAX_DISTURBANCE_COMPONENTS, UncertaintyMode, UncertaintySettings};

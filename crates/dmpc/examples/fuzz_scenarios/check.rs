@@ -24,9 +24,34 @@ pub const RUN_STEPS: usize = 3;
 /// ... or one step when it has more than this many robots.
 pub const RUN_ROBOTS: usize = 16;
 /// The run's budgets are cut to at most these (a scenario may validly ask for a million PSO
-/// evaluations per solve, a second each): PSO particles and rounds, SQP iterations and QP
-/// iterations.
-pub const RUN_BUDGET: (usize, usize, usize, u32) = (8, 3, 2, 15);
+/// evaluations per solve, a second each, or 10⁵ plant sub-steps per step): PSO particles and
+/// rounds, SQP iterations and QP iterations, the horizon, the plant's sub-steps.
+pub const RUN_BUDGET: Budget = Budget {
+    particles: 8,
+    rounds: 3,
+    sqp_iterations: 2,
+    qp_iterations: 15,
+    horizon: 20,
+    substeps: 20,
+};
+
+/// Upper bounds on the work of a run (see [`RUN_BUDGET`]).
+#[derive(Clone, Copy, Debug)]
+pub struct Budget {
+    /// `pso.particles`.
+    pub particles: usize,
+    /// `pso.iterations`.
+    pub rounds: usize,
+    /// `sqp.max_iterations`.
+    pub sqp_iterations: usize,
+    /// `sqp.qp_max_iterations`.
+    pub qp_iterations: u32,
+    /// `dmpc.horizon`.
+    pub horizon: usize,
+    /// `plant.substeps`.
+    pub substeps: usize,
+}
+
 /// SQP-DMPC, a QP per agent-step, runs only the mutants of at most this many robots (the examples
 /// and the 4-robot family files): on 16 and 64 robots it would take most of the harness's time.
 pub const SQP_ROBOTS: usize = 4;
@@ -190,7 +215,7 @@ fn one_case(corpus: &Corpus, seed: u64, case: u64, tally: &mut Tally) {
     let start = Instant::now();
     let m = mutant(corpus, seed, case);
     let base = &corpus.bases[m.base];
-    let result = catch_unwind(AssertUnwindSafe(|| judge(corpus, m.base, &m.text)));
+    let result = catch_unwind(AssertUnwindSafe(|| judge(corpus, Some(m.base), &m.text)));
     tally.cases += 1;
     tally.byte_mutants += u64::from(m.kind == Kind::Bytes);
     let finding = |kind: &'static str, message: String| Finding {
@@ -259,7 +284,7 @@ fn mix(case: u64, key: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-fn judge(corpus: &Corpus, base: usize, text: &str) -> Result<Outcome, Broken> {
+fn judge(corpus: &Corpus, base: Option<usize>, text: &str) -> Result<Outcome, Broken> {
     let origin = "mutant.toml";
     let scenario = match Scenario::from_toml_str(text, origin) {
         Ok(s) => s,
@@ -277,7 +302,7 @@ fn judge(corpus: &Corpus, base: usize, text: &str) -> Result<Outcome, Broken> {
         }
     };
     round_trip(&scenario)?;
-    let unchanged = scenario == corpus.bases[base].scenario;
+    let unchanged = base.is_some_and(|b| scenario == corpus.bases[b].scenario);
     let mut runs = [RunEnd::Skipped; 3];
     if !unchanged {
         let short = shortened(&scenario);
@@ -306,18 +331,28 @@ fn judge(corpus: &Corpus, base: usize, text: &str) -> Result<Outcome, Broken> {
 
 /// Case `case`'s mutant and what became of it, for replaying one case by hand.
 pub fn describe(corpus: &Corpus, seed: u64, case: u64) -> String {
-    install_quiet_panic_hook();
     let m = mutant(corpus, seed, case);
-    let outcome = match catch_unwind(AssertUnwindSafe(|| judge(corpus, m.base, &m.text))) {
+    let outcome = describe_text(corpus, Some(m.base), &m.text);
+    let base = &corpus.bases[m.base].name;
+    format!("# case {case} from {base} ({:?} edits)\n{}\n# {outcome}", m.kind, m.text)
+}
+
+/// What becomes of `text` (a mutant of base `base`, or any text), judged as a case.
+pub fn describe_text(corpus: &Corpus, base: Option<usize>, text: &str) -> String {
+    install_quiet_panic_hook();
+    match catch_unwind(AssertUnwindSafe(|| judge(corpus, base, text))) {
         Ok(Ok(Outcome::Accepted { unchanged, .. })) => format!("accepted (unchanged: {unchanged})"),
         Ok(Ok(Outcome::Rejected { stage, named })) => {
-            let e = Scenario::from_toml_str(&m.text, "mutant.toml").err();
-            format!("rejected ({stage:?}, {named:?}): {}", e.map(|e| e.message).unwrap_or_default())
+            let e = Scenario::from_toml_str(text, "mutant.toml").err();
+            let message = e.map(|e| e.message).unwrap_or_default();
+            format!("rejected ({stage:?}, {named:?}): {message}")
         }
         Ok(Err((kind, message))) => format!("{kind}: {message}"),
-        Err(_) => format!("panic: {}", LAST_PANIC.with(|p| p.borrow_mut().take()).unwrap_or_default()),
-    };
-    format!("# case {case} from {} ({:?} edits)\n{}\n# {outcome}", corpus.bases[m.base].name, m.kind, m.text)
+        Err(_) => {
+            let message = LAST_PANIC.with(|p| p.borrow_mut().take());
+            format!("panic: {}", message.unwrap_or_default())
+        }
+    }
 }
 
 /// The rule on rejections (module docs); `None` when it is broken.
@@ -382,11 +417,13 @@ fn shortened(s: &Scenario) -> Scenario {
     if short.steps() > steps {
         short.duration = steps as f64 * short.robot.sample_time;
     }
-    let (particles, rounds, sqp, qp) = RUN_BUDGET;
-    short.pso.particles = short.pso.particles.min(particles);
-    short.pso.iterations = short.pso.iterations.min(rounds);
-    short.sqp.max_iterations = short.sqp.max_iterations.min(sqp);
-    short.sqp.qp_max_iterations = short.sqp.qp_max_iterations.min(qp);
+    let b = RUN_BUDGET;
+    short.pso.particles = short.pso.particles.min(b.particles);
+    short.pso.iterations = short.pso.iterations.min(b.rounds);
+    short.sqp.max_iterations = short.sqp.max_iterations.min(b.sqp_iterations);
+    short.sqp.qp_max_iterations = short.sqp.qp_max_iterations.min(b.qp_iterations);
+    short.dmpc.horizon = short.dmpc.horizon.min(b.horizon);
+    short.plant.substeps = short.plant.substeps.min(b.substeps);
     short
 }
 

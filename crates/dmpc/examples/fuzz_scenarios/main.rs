@@ -4,10 +4,10 @@
 //!
 //! ```sh
 //! cargo run --release -p mwmr-dmpc --example fuzz_scenarios -- --cases 1000000 [--seed S]
-//!     [--threads N] [--from K] [--out DIR] [--show]
+//!     [--threads N] [--from K] [--out DIR] [--show] [--check FILE]
 //! ```
 //! `--from K` starts at case K; `--show` prints each case's mutant and outcome instead (to replay
-//! one: `--from K --cases 1 --show`). Findings (each with its
+//! one: `--from K --cases 1 --show`); `--check FILE` judges one file as a case. Findings (each with its
 //! mutated input) go to `DIR/case-<n>.toml` (default `fuzz-findings/`); the exit status is 1 when
 //! there is any. The tally and its digest do not depend on `--threads`. docs/testing.md has the
 //! rules and the figures.
@@ -15,7 +15,7 @@
 mod check;
 mod mutate;
 
-use check::{CONTROLLERS, RUN_BUDGET, RUN_STEPS, Tally, run_cases};
+use check::{CONTROLLERS, RUN_BUDGET, RUN_ROBOTS, RUN_STEPS, SQP_ROBOTS, Tally, run_cases};
 use mutate::Corpus;
 use std::time::Instant;
 
@@ -26,6 +26,7 @@ struct Args {
     threads: usize,
     out: std::path::PathBuf,
     show: bool,
+    check: Option<std::path::PathBuf>,
 }
 
 fn parse_args() -> Result<Args, String> {
@@ -36,6 +37,7 @@ fn parse_args() -> Result<Args, String> {
         threads: 0,
         out: "fuzz-findings".into(),
         show: false,
+        check: None,
     };
     let mut it = std::env::args().skip(1);
     while let Some(flag) = it.next() {
@@ -48,10 +50,11 @@ fn parse_args() -> Result<Args, String> {
             "--threads" => args.threads = number(value()?)? as usize,
             "--out" => args.out = value()?.into(),
             "--show" => args.show = true,
+            "--check" => args.check = Some(value()?.into()),
             other => {
                 return Err(format!(
                     "unknown argument `{other}`: expected --cases N, --seed S, --from K, \
-                     --threads N, --out DIR, --show"
+                     --threads N, --out DIR, --show, --check FILE"
                 ));
             }
         }
@@ -69,6 +72,11 @@ fn main() {
     };
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios");
     let corpus = Corpus::load(&root);
+    if let Some(file) = &args.check {
+        let text = std::fs::read_to_string(file).unwrap_or_else(|e| panic!("{file:?}: {e}"));
+        println!("{}", check::describe_text(&corpus, None, &text));
+        return;
+    }
     if args.show {
         for case in args.from..args.from + args.cases {
             println!("{}", check::describe(&corpus, args.seed, case));
@@ -79,18 +87,22 @@ fn main() {
         .num_threads(args.threads)
         .build()
         .expect("a thread pool");
+    let b = RUN_BUDGET;
     println!(
         "fuzz_scenarios: {} cases from {} (seed {}), {} files, {} threads; runs of {RUN_STEPS} \
-         steps with PSO ≤ {} particles × {} rounds, SQP ≤ {} iterations (QP ≤ {})",
+         steps (1 beyond {RUN_ROBOTS} robots; SQP up to {SQP_ROBOTS} robots), PSO ≤ {} particles \
+         × {} rounds, SQP ≤ {} iterations (QP ≤ {}), horizon ≤ {}, plant sub-steps ≤ {}",
         args.cases,
         args.from,
         args.seed,
         corpus.bases.len(),
         pool.current_num_threads(),
-        RUN_BUDGET.0,
-        RUN_BUDGET.1,
-        RUN_BUDGET.2,
-        RUN_BUDGET.3,
+        b.particles,
+        b.rounds,
+        b.sqp_iterations,
+        b.qp_iterations,
+        b.horizon,
+        b.substeps,
     );
     let start = Instant::now();
     // In chunks, to show progress on a long run; the tally does not depend on them.

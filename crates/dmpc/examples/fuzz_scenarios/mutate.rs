@@ -410,7 +410,7 @@ fn strange_value(rng: &mut Xoshiro256PlusPlus, old: Option<&Value>) -> Value {
         // Related to the old value: scaled, shifted, its type swapped, wrapped, resized.
         _ => match old {
             Some(Value::Float(x)) => match rng.random_range(0..5u32) {
-                0 => float(x * [-1.0, 10.0, 1e3, 1e-3, 1e6, 1e-9, 0.5][rng.random_range(0..7)]),
+                0 => float(x * [-1.0, 10.0, 1e3, 1e-3, 1e6, 1e-9, 0.5, 1e100, 1e300, 1e-300][rng.random_range(0..10)]),
                 1 => float(x + [-1.0, 1.0, 1e-12, -1e-12][rng.random_range(0..4)]),
                 2 => Value::Integer(*x as i64),
                 3 => Value::String(x.to_string()),

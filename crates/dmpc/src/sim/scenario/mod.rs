@@ -7,6 +7,7 @@
 
 mod error;
 mod fields;
+mod lengths;
 mod preset;
 mod validate;
 
@@ -175,7 +176,17 @@ impl Scenario {
         origin: &str,
     ) -> Result<(Scenario, Vec<String>), ScenarioError> {
         let scenario: Scenario = match toml::from_str(text) {
-            Ok(s) => Self::with_preset_base(s, text)?,
+            Ok(s) => {
+                let s = Self::with_preset_base(s, text).map_err(|e| e.located(origin, None))?;
+                // The reader ignores the extra elements of a fixed-size array: say so instead.
+                if let (Ok(file), Ok(read)) = (toml::from_str(text), toml::Value::try_from(&s)) {
+                    lengths::check_lengths(&file, &read).map_err(|e| {
+                        let pos = e.field().and_then(|f| locate_field(text, f));
+                        e.located(origin, pos)
+                    })?;
+                }
+                s
+            }
             Err(e) => {
                 let pos = e.span().map(|sp| line_col(text, sp.start));
                 let field = pos

@@ -27,6 +27,8 @@ impl Scenario {
         self.robot
             .validate()
             .map_err(|e| model_error("robot", &e))?;
+        // The model itself, whose matrices must also be usable (positive definite).
+        mwmr_model::RobotModel::new(self.robot.clone()).map_err(|e| model_error("robot", &e))?;
         self.plant
             .validate()
             .map_err(|e| model_error("plant", &e))?;
@@ -94,6 +96,7 @@ impl Scenario {
         positive("dmpc.r_coll", d.r_coll)?;
         positive("dmpc.r_obs", d.r_obs)?;
         non_negative("dmpc.safety_margin", d.safety_margin)?;
+        positive("dmpc.leader_gain", d.leader_gain)?;
         non_negative("dmpc.reference_relay_gain", d.reference_relay_gain)?;
         positive("dmpc.pso_feedback_time", d.pso_feedback_time)?;
         non_negative("dmpc.pso_feedback_slide", d.pso_feedback_slide)?;
@@ -268,7 +271,7 @@ impl Scenario {
                 within_coordinate("reference.start[1]", start[1])?;
                 within_speed("reference.velocity[0]", velocity[0])?;
                 within_speed("reference.velocity[1]", velocity[1])?;
-                finite("reference.heading", *heading)?;
+                within("reference.heading", *heading, MAX_ANGLE)?;
             }
             Reference::Circle {
                 center,
@@ -279,10 +282,10 @@ impl Scenario {
             } => {
                 within_coordinate("reference.center[0]", center[0])?;
                 within_coordinate("reference.center[1]", center[1])?;
-                positive("reference.radius", *radius)?;
-                finite("reference.angular_rate", *angular_rate)?;
-                finite("reference.phase", *phase)?;
-                finite("reference.heading_offset", *heading_offset)?;
+                positive_within("reference.radius", *radius, MAX_COORDINATE)?;
+                within_speed("reference.angular_rate", *angular_rate)?;
+                within("reference.phase", *phase, MAX_ANGLE)?;
+                within("reference.heading_offset", *heading_offset, MAX_ANGLE)?;
             }
             Reference::Path {
                 start,
@@ -292,8 +295,8 @@ impl Scenario {
             } => {
                 within_coordinate("reference.start[0]", start[0])?;
                 within_coordinate("reference.start[1]", start[1])?;
-                finite("reference.start_heading", *start_heading)?;
-                positive("reference.speed", *speed)?;
+                within("reference.start_heading", *start_heading, MAX_ANGLE)?;
+                positive_within("reference.speed", *speed, MAX_SPEED)?;
                 if segments.is_empty() {
                     return Err(ScenarioError::at_field(
                         "reference.segments",
@@ -303,12 +306,14 @@ impl Scenario {
                 for (k, seg) in segments.iter().enumerate() {
                     match *seg {
                         PathSegment::Straight { length } => {
-                            positive(&format!("reference.segments[{k}].length"), length)?;
+                            let f = format!("reference.segments[{k}].length");
+                            positive_within(&f, length, MAX_COORDINATE)?;
                         }
                         PathSegment::Arc { radius, angle } => {
-                            positive(&format!("reference.segments[{k}].radius"), radius)?;
+                            let f = format!("reference.segments[{k}].radius");
+                            positive_within(&f, radius, MAX_COORDINATE)?;
                             let f = format!("reference.segments[{k}].angle");
-                            finite(&f, angle)?;
+                            within(&f, angle, MAX_ANGLE)?;
                             if angle == 0.0 {
                                 return Err(ScenarioError::at_field(f, "a non-zero angle (rad)"));
                             }
@@ -342,7 +347,7 @@ impl Scenario {
                 Obstacle::Circle { center, radius } => {
                     within(&f("center[0]"), center[0], MAX_COORDINATE)?;
                     within(&f("center[1]"), center[1], MAX_COORDINATE)?;
-                    positive(&f("radius"), radius)?;
+                    positive_within(&f("radius"), radius, MAX_COORDINATE)?;
                 }
                 Obstacle::Rectangle {
                     center,
@@ -352,9 +357,9 @@ impl Scenario {
                 } => {
                     within(&f("center[0]"), center[0], MAX_COORDINATE)?;
                     within(&f("center[1]"), center[1], MAX_COORDINATE)?;
-                    positive(&f("length"), length)?;
-                    positive(&f("width"), width)?;
-                    finite(&f("angle"), angle)?;
+                    positive_within(&f("length"), length, MAX_COORDINATE)?;
+                    positive_within(&f("width"), width, MAX_COORDINATE)?;
+                    within(&f("angle"), angle, MAX_ANGLE)?;
                 }
             }
         }
@@ -466,12 +471,13 @@ pub(crate) fn finite(field: &str, v: f64) -> Result<(), ScenarioError> {
     }
 }
 
-/// Largest coordinate (m) of a position, centre, start or offset: beyond it the run's arithmetic
-/// loses the millimetres it tracks.
+/// Largest coordinate (m) of a position, centre, start or offset, and largest radius, length or
+/// width of a reference or an obstacle: beyond it the run's arithmetic loses the millimetres it
+/// tracks (a circle of radius 1e300 ran to an infinite RMS).
 pub(crate) const MAX_COORDINATE: f64 = 1e6;
 /// Largest speed (m/s, rad/s) of an initial state or a reference.
 pub(crate) const MAX_SPEED: f64 = 100.0;
-/// Largest initial heading (rad).
+/// Largest heading or angle (rad) of an initial state, a reference or an obstacle.
 pub(crate) const MAX_ANGLE: f64 = 1e6;
 
 /// `v` finite with `|v| ≤ limit`.
@@ -492,6 +498,18 @@ fn within_coordinate(field: &str, v: f64) -> Result<(), ScenarioError> {
 
 fn within_speed(field: &str, v: f64) -> Result<(), ScenarioError> {
     within(field, v, MAX_SPEED)
+}
+
+/// `v` finite with `0 < v ≤ limit`.
+fn positive_within(field: &str, v: f64, limit: f64) -> Result<(), ScenarioError> {
+    if v.is_finite() && v > 0.0 && v <= limit {
+        Ok(())
+    } else {
+        Err(ScenarioError::at_field(
+            field,
+            format!("a finite number in (0, {limit:e}], found {v}"),
+        ))
+    }
 }
 
 pub(crate) fn positive(field: &str, v: f64) -> Result<(), ScenarioError> {
