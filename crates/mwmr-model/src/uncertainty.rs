@@ -34,6 +34,7 @@ use rand::{Rng, RngExt};
 use serde::{Deserialize, Serialize};
 
 use crate::error::{ModelError, check};
+use crate::params::MAX_MAGNITUDE;
 
 /// Largest number of sinusoids per wheel in the disturbance profile.
 pub const MAX_DISTURBANCE_COMPONENTS: usize = 8;
@@ -66,26 +67,26 @@ pub struct UncertaintySettings {
     /// Reading of the bounds. Default [`UncertaintyMode::Relative`].
     pub mode: UncertaintyMode,
     /// Bound on the entries of `ΔJ` (16): a fraction of `|J⁺_ij|` (relative) or in m/rad
-    /// (absolute). Default 0.1. Must be ≥ 0, and < 1 in relative mode.
+    /// (absolute). Default 0.1. In [0, 1) relative, [0, 1e9] absolute.
     pub kinematic_bound: f64,
     /// Bound on the entries of `ΔM` (17): a fraction of `|M_n,ij|` (relative) or in kg·m²
-    /// (absolute). Default 0.1. Must be ≥ 0, and < 1 in relative mode.
+    /// (absolute). Default 0.1. In [0, 1) relative, [0, 1e9] absolute.
     pub mass_bound: f64,
     /// Bound on the entries of `ΔH` (17): a fraction of `|H_n,ij|` (relative) or absolute.
-    /// Default 0.1. Must be ≥ 0, and < 1 in relative mode.
+    /// Default 0.1. In [0, 1) relative, [0, 1e9] absolute.
     pub viscous_bound: f64,
     /// Bound on `ΔF_i` (17): a fraction of `f` (relative) or in N (absolute). Default 0.1.
-    /// Must be ≥ 0, and < 1 in relative mode.
+    /// In [0, 1) relative, [0, 1e9] absolute.
     pub friction_bound: f64,
     /// Bound on each disturbance torque `|u_d,i(t)|`, N·m, in every mode but `none`
-    /// (§4: `|e_ij| < 0.5`). Default 0.5. Must be ≥ 0.
+    /// (§4: `|e_ij| < 0.5`). Default 0.5. In [0, 1e9].
     pub disturbance_bound: f64,
     /// Sinusoids per wheel in `u_d`. Default 3. Must be in 1..=8.
     pub disturbance_components: usize,
-    /// Lowest frequency of a disturbance sinusoid, Hz. Default 0.1. Must be ≥ 0.
+    /// Lowest frequency of a disturbance sinusoid, Hz. Default 0.1. In [0, 1e9].
     pub disturbance_min_frequency: f64,
     /// Highest frequency of a disturbance sinusoid, Hz. Default 2.0 (a twentieth of the
-    /// 40 Hz sampling rate). Must be ≥ `disturbance_min_frequency`.
+    /// 40 Hz sampling rate). In [`disturbance_min_frequency`, 1e9].
     pub disturbance_max_frequency: f64,
 }
 
@@ -119,7 +120,10 @@ impl UncertaintySettings {
                 "a finite value in [0, 1) in relative mode",
             )
         } else {
-            (|v| v >= 0.0, "a finite value >= 0")
+            (
+                |v| (0.0..=MAX_MAGNITUDE).contains(&v),
+                "a finite value in [0, 1e9]",
+            )
         };
         check(
             "uncertainty.kinematic_bound",
@@ -143,8 +147,8 @@ impl UncertaintySettings {
         check(
             "uncertainty.disturbance_bound",
             self.disturbance_bound,
-            |v| v >= 0.0,
-            "a finite value >= 0 (N m)",
+            |v| (0.0..=MAX_MAGNITUDE).contains(&v),
+            "a finite value in [0, 1e9] (N m)",
         )?;
         if !(1..=MAX_DISTURBANCE_COMPONENTS).contains(&self.disturbance_components) {
             return Err(ModelError::InvalidCount {
@@ -156,14 +160,14 @@ impl UncertaintySettings {
         check(
             "uncertainty.disturbance_min_frequency",
             self.disturbance_min_frequency,
-            |v| v >= 0.0,
-            "a finite value >= 0 (Hz)",
+            |v| (0.0..=MAX_MAGNITUDE).contains(&v),
+            "a finite value in [0, 1e9] (Hz)",
         )?;
         check(
             "uncertainty.disturbance_max_frequency",
             self.disturbance_max_frequency,
-            |v| v >= self.disturbance_min_frequency,
-            "a finite value >= disturbance_min_frequency (Hz)",
+            |v| v >= self.disturbance_min_frequency && v <= MAX_MAGNITUDE,
+            "a finite value in [disturbance_min_frequency, 1e9] (Hz)",
         )?;
         Ok(())
     }
