@@ -103,23 +103,55 @@ impl RobotParams {
         let nonneg = |v: f64| (0.0..=MAX_MAGNITUDE).contains(&v);
         for (field, value, unit) in [
             ("mass", self.mass, "a finite value in [1e-9, 1e9] (kg)"),
-            ("sample_time", self.sample_time, "a finite value in [1e-9, 1e9] (s)"),
-            ("wheel_radius", self.wheel_radius, "a finite value in [1e-9, 1e9] (m)"),
-            ("inertia_z", self.inertia_z, "a finite value in [1e-9, 1e9] (kg m^2)"),
-            ("inertia_wheel", self.inertia_wheel, "a finite value in [1e-9, 1e9] (kg m^2)"),
-            ("half_length", self.half_length, "a finite value in [1e-9, 1e9] (m)"),
-            ("half_width", self.half_width, "a finite value in [1e-9, 1e9] (m)"),
+            (
+                "sample_time",
+                self.sample_time,
+                "a finite value in [1e-9, 1e9] (s)",
+            ),
+            (
+                "wheel_radius",
+                self.wheel_radius,
+                "a finite value in [1e-9, 1e9] (m)",
+            ),
+            (
+                "inertia_z",
+                self.inertia_z,
+                "a finite value in [1e-9, 1e9] (kg m^2)",
+            ),
+            (
+                "inertia_wheel",
+                self.inertia_wheel,
+                "a finite value in [1e-9, 1e9] (kg m^2)",
+            ),
+            (
+                "half_length",
+                self.half_length,
+                "a finite value in [1e-9, 1e9] (m)",
+            ),
+            (
+                "half_width",
+                self.half_width,
+                "a finite value in [1e-9, 1e9] (m)",
+            ),
         ] {
             check(field, value, pos, unit)?;
         }
         for (field, value, unit) in [
-            ("viscous_friction", self.viscous_friction, "a finite value in [0, 1e9]"),
+            (
+                "viscous_friction",
+                self.viscous_friction,
+                "a finite value in [0, 1e9]",
+            ),
             (
                 "static_friction_coefficient",
                 self.static_friction_coefficient,
                 "a finite value in [0, 1e9]",
             ),
-            ("gravity", self.gravity, "a finite value in [0, 1e9] (m/s^2)"),
+            (
+                "gravity",
+                self.gravity,
+                "a finite value in [0, 1e9] (m/s^2)",
+            ),
         ] {
             check(field, value, nonneg, unit)?;
         }

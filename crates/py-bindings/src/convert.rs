@@ -79,19 +79,26 @@ pub(crate) fn py_to_json(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Value> 
     }
     if obj.is_instance_of::<PyList>() || obj.is_instance_of::<PyTuple>() || has_ndim(obj) {
         let mut items = Vec::new();
-        for (i, item) in obj.try_iter()?.enumerate() {
-            items.push(py_to_json(&item?, &format!("{what}[{i}]"))?);
+        let named = |e: PyErr| PyTypeError::new_err(format!("`{what}`: {}", e.value(obj.py())));
+        for (i, item) in obj.try_iter().map_err(named)?.enumerate() {
+            items.push(py_to_json(&item.map_err(named)?, &format!("{what}[{i}]"))?);
         }
         return Ok(Value::Array(items));
     }
     // NumPy scalars and other numbers: integers first (exact), then floats.
     if obj.hasattr("__index__")?
-        && let Ok(i) = obj.call_method0("__index__")?.extract::<i64>()
+        && let Ok(i) = obj
+            .call_method0("__index__")
+            .and_then(|i| i.extract::<i64>())
     {
         return Ok(Value::Number(i.into()));
     }
     if obj.hasattr("__float__")? {
-        return float_value(obj.call_method0("__float__")?.extract::<f64>()?, what);
+        let x = obj
+            .call_method0("__float__")
+            .and_then(|x| x.extract::<f64>());
+        let x = x.map_err(|e| PyTypeError::new_err(format!("`{what}`: {}", e.value(obj.py()))))?;
+        return float_value(x, what);
     }
     Err(PyTypeError::new_err(format!(
         "`{what}`: expected None, bool, int, float, str, a sequence or a dict, found {}",
@@ -99,8 +106,12 @@ pub(crate) fn py_to_json(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<Value> 
     )))
 }
 
+/// An array with at least one dimension (a 0-d array is a scalar, read below as a number).
 fn has_ndim(obj: &Bound<'_, PyAny>) -> bool {
-    obj.hasattr("ndim").unwrap_or(false) && obj.hasattr("__iter__").unwrap_or(false)
+    obj.getattr("ndim")
+        .and_then(|n| n.extract::<usize>())
+        .is_ok_and(|n| n > 0)
+        && obj.hasattr("__iter__").unwrap_or(false)
 }
 
 fn float_value(x: f64, what: &str) -> PyResult<Value> {

@@ -28,14 +28,43 @@ pub(crate) fn matrix<'py, R: Dim, C: Dim, S: RawStorage<f64, R, C>>(
 }
 
 /// The entries of a 1-D array-like of length `N`; `ModelError` naming `what` otherwise.
+/// NaN and infinite entries are a `ModelError` too: the model would return NaN for them.
 fn fixed<const N: usize>(value: &Arg<'_>, what: &str, layout: &str) -> PyResult<[f64; N]> {
     let values = float_vector(value, what)?;
-    <[f64; N]>::try_from(values.as_slice()).map_err(|_| {
+    let values = <[f64; N]>::try_from(values.as_slice()).map_err(|_| {
         Kind::Model.err(format!(
             "`{what}` must have {N} entries ({layout}), found {}",
             values.len()
         ))
-    })
+    })?;
+    if let Some(i) = values.iter().position(|v| !v.is_finite()) {
+        return Err(Kind::Model.err(format!(
+            "`{what}[{i}]` must be a finite number, found {}",
+            values[i]
+        )));
+    }
+    Ok(values)
+}
+
+/// A finite angle argument.
+fn theta_arg(theta: f64) -> PyResult<f64> {
+    if theta.is_finite() {
+        Ok(theta)
+    } else {
+        Err(Kind::Model.err(format!("`theta` must be a finite number, found {theta}")))
+    }
+}
+
+/// A result that overflowed (finite but huge inputs) is a `ModelError` naming the inputs, never
+/// an array of NaN or infinities.
+fn finite_out<'a>(values: &'a [f64], inputs: &str) -> PyResult<&'a [f64]> {
+    if values.iter().all(|v| v.is_finite()) {
+        Ok(values)
+    } else {
+        Err(Kind::Model.err(format!(
+            "the result is not finite: {inputs} too large for the model"
+        )))
+    }
 }
 
 /// An array-like argument, converted by [`fixed`] (which names it in errors).
@@ -57,12 +86,12 @@ fn body_arg(value: &Arg<'_>, what: &str) -> PyResult<Vector3<f64>> {
     Ok(Vector3::from(fixed::<3>(value, what, BODY)?))
 }
 
-fn state_out<'py>(py: Python<'py>, state: &State) -> Bound<'py, PyAny> {
-    PyArray1::from_slice(py, &state.to_array()).into_any()
+fn state_out<'py>(py: Python<'py>, state: &State, inputs: &str) -> PyResult<Bound<'py, PyAny>> {
+    vector_out(py, &state.to_array(), inputs)
 }
 
-fn vector_out<'py>(py: Python<'py>, v: &[f64]) -> Bound<'py, PyAny> {
-    PyArray1::from_slice(py, v).into_any()
+fn vector_out<'py>(py: Python<'py>, v: &[f64], inputs: &str) -> PyResult<Bound<'py, PyAny>> {
+    Ok(PyArray1::from_slice(py, finite_out(v, inputs)?).into_any())
 }
 
 fn integrator(name: &str) -> PyResult<Integrator> {
@@ -199,7 +228,7 @@ impl PyRobotModel {
     ) -> PyResult<Bound<'py, PyAny>> {
         let s = state_arg(&state)?;
         let u = wheels_arg(&torque, "torque")?;
-        Ok(state_out(py, &self.model.derivative(&s, &u)))
+        state_out(py, &self.model.derivative(&s, &u), "`state` or `torque`")
     }
 
     /// The state after one step under ``torque`` (saturated to the torque limits first).
@@ -230,13 +259,13 @@ impl PyRobotModel {
                 );
             }
         };
-        Ok(state_out(py, &next))
+        state_out(py, &next, "`state`, `torque` or `dt`")
     }
 
     /// Body-frame velocity ``(v_x, v_y, ω) = J⁺ q̇`` (6) of the wheel speeds ``q_dot`` (4,).
     fn body_velocity<'py>(&self, py: Python<'py>, q_dot: Arg<'py>) -> PyResult<Bound<'py, PyAny>> {
         let q = wheels_arg(&q_dot, "q_dot")?;
-        Ok(vector_out(py, self.model.body_velocity(&q).as_slice()))
+        vector_out(py, self.model.body_velocity(&q).as_slice(), "`q_dot`")
     }
 
     /// World-frame velocity ``T(θ) J⁺ q̇`` (8).
@@ -246,11 +275,13 @@ impl PyRobotModel {
         theta: f64,
         q_dot: Arg<'py>,
     ) -> PyResult<Bound<'py, PyAny>> {
+        let theta = theta_arg(theta)?;
         let q = wheels_arg(&q_dot, "q_dot")?;
-        Ok(vector_out(
+        vector_out(
             py,
             self.model.world_velocity(theta, &q).as_slice(),
-        ))
+            "`q_dot`",
+        )
     }
 
     /// Wheel speeds ``J ẋ_b`` (3) for a body-frame velocity (3,).
@@ -260,10 +291,8 @@ impl PyRobotModel {
         velocity: Arg<'py>,
     ) -> PyResult<Bound<'py, PyAny>> {
         let v = body_arg(&velocity, "velocity")?;
-        Ok(vector_out(
-            py,
-            self.model.wheel_speeds_for_body_velocity(&v).as_slice(),
-        ))
+        let w = self.model.wheel_speeds_for_body_velocity(&v);
+        vector_out(py, w.as_slice(), "`velocity`")
     }
 
     /// Wheel speeds for a world-frame velocity (3,) at heading ``theta``.
@@ -273,13 +302,10 @@ impl PyRobotModel {
         theta: f64,
         velocity: Arg<'py>,
     ) -> PyResult<Bound<'py, PyAny>> {
+        let theta = theta_arg(theta)?;
         let v = body_arg(&velocity, "velocity")?;
-        Ok(vector_out(
-            py,
-            self.model
-                .wheel_speeds_for_world_velocity(theta, &v)
-                .as_slice(),
-        ))
+        let w = self.model.wheel_speeds_for_world_velocity(theta, &v);
+        vector_out(py, w.as_slice(), "`velocity`")
     }
 
     /// Wheel accelerations ``q̈`` of eq (13) for wheel speeds and torque (not saturated).
@@ -291,21 +317,20 @@ impl PyRobotModel {
     ) -> PyResult<Bound<'py, PyAny>> {
         let q = wheels_arg(&q_dot, "q_dot")?;
         let u = wheels_arg(&torque, "torque")?;
-        Ok(vector_out(
-            py,
-            self.model.wheel_accelerations(&q, &u).as_slice(),
-        ))
+        let a = self.model.wheel_accelerations(&q, &u);
+        vector_out(py, a.as_slice(), "`q_dot` or `torque`")
     }
 
     /// The torque clamped to ``[torque_min, torque_max]``.
     fn saturate<'py>(&self, py: Python<'py>, torque: Arg<'py>) -> PyResult<Bound<'py, PyAny>> {
         let u = wheels_arg(&torque, "torque")?;
-        Ok(vector_out(py, self.model.saturate(&u).as_slice()))
+        vector_out(py, self.model.saturate(&u).as_slice(), "`torque`")
     }
 
     /// Kinetic energy (9) of ``state`` (J).
     fn kinetic_energy(&self, state: Arg<'_>) -> PyResult<f64> {
-        Ok(self.model.kinetic_energy(&state_arg(&state)?))
+        let e = self.model.kinetic_energy(&state_arg(&state)?);
+        Ok(finite_out(&[e], "`state`")?[0])
     }
 
     fn __repr__(&self) -> String {

@@ -97,10 +97,44 @@ fn build_options(
             }
         }
     }
-    let options: PsoOptions =
-        serde_json::from_value(tree).map_err(|e| Kind::Pso.err(format!("invalid options: {e}")))?;
+    let options: PsoOptions = serde_json::from_value(tree.clone()).map_err(|e| {
+        // serde names no key: find the first one that fails alone, to name it.
+        let culprit = options.and_then(|o| {
+            o.keys().into_iter().find_map(|k| {
+                let key: String = k.extract().ok()?;
+                let mut one = serde_json::to_value(PsoOptions::default()).ok()?;
+                one.as_object_mut()?
+                    .insert(key.clone(), tree.get(&key)?.clone());
+                serde_json::from_value::<PsoOptions>(one)
+                    .is_err()
+                    .then_some(key)
+            })
+        });
+        match culprit {
+            Some(key) => Kind::Pso.err(format!("invalid option `{key}`: {e}")),
+            None => Kind::Pso.err(format!("invalid options: {e}")),
+        }
+    })?;
     options.validate().map_err(|e| pso_err(&e))?;
     Ok(options)
+}
+
+/// A size argument (`particles`, `iterations`): any int, so that a negative or huge one is a
+/// `PsoError` naming it (PyO3 would raise `OverflowError`); not an int is a `TypeError`.
+fn count_arg(value: &Bound<'_, PyAny>, name: &str) -> PyResult<usize> {
+    if let Ok(n) = value.extract::<usize>() {
+        return Ok(n);
+    }
+    if value.is_instance_of::<pyo3::types::PyInt>() {
+        return Err(Kind::Pso.err(format!(
+            "invalid option `{name}`: expected a positive integer, found {}",
+            value.str()?
+        )));
+    }
+    Err(PyTypeError::new_err(format!(
+        "`{name}` must be an int, found {}",
+        value.get_type().name()?
+    )))
 }
 
 /// Warm starts: None, one point `(dim,)` or several `(k, dim)`.
@@ -111,8 +145,18 @@ fn warm_starts(x0: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<Vec<f64>>> {
     if x0.is_none() {
         return Ok(Vec::new());
     }
-    let array: PyArrayLikeDyn<'_, f64, AllowTypeChange> = x0.extract()?;
+    let array: PyArrayLikeDyn<'_, f64, AllowTypeChange> = x0.extract().map_err(|e: PyErr| {
+        PyTypeError::new_err(format!(
+            "`x0` must be an array of floats: {}",
+            e.value(x0.py())
+        ))
+    })?;
     let view = array.as_array();
+    if let Some(v) = view.iter().find(|v| !v.is_finite()) {
+        return Err(Kind::Pso.err(format!(
+            "invalid warm start: `x0` holds {v}, expected finite numbers"
+        )));
+    }
     match view.ndim() {
         1 => Ok(vec![view.iter().copied().collect()]),
         2 => Ok(view.outer_iter().map(|row| row.iter().copied().collect()).collect()),
@@ -137,16 +181,21 @@ fn warm_starts(x0: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<Vec<f64>>> {
 /// An exception raised by ``fun`` stops the evaluations and is raised again, unchanged.
 /// Bad bounds or options raise :class:`PsoError`; a non-callable ``fun`` ``TypeError``.
 #[pyfunction]
-#[pyo3(signature = (fun, lower, upper, *, particles = 50, iterations = 100, seed = 0, batch = false, x0 = None, **options))]
+// The sizes and the seed are read by hand (named errors for any int); the text signature keeps
+// the defaults that `None` stands for.
+#[pyo3(
+    signature = (fun, lower, upper, *, particles = None, iterations = None, seed = None, batch = false, x0 = None, **options),
+    text_signature = "(fun, lower, upper, *, particles=50, iterations=100, seed=0, batch=False, x0=None, **options)"
+)]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn pso_minimize(
     py: Python<'_>,
     fun: &Bound<'_, PyAny>,
     lower: &Bound<'_, PyAny>,
     upper: &Bound<'_, PyAny>,
-    particles: usize,
-    iterations: usize,
-    seed: u64,
+    particles: Option<&Bound<'_, PyAny>>,
+    iterations: Option<&Bound<'_, PyAny>>,
+    seed: Option<&Bound<'_, PyAny>>,
     batch: bool,
     x0: Option<&Bound<'_, PyAny>>,
     options: Option<&Bound<'_, PyDict>>,
@@ -157,6 +206,9 @@ pub(crate) fn pso_minimize(
             fun.get_type().name()?
         )));
     }
+    let particles = particles.map_or(Ok(50), |v| count_arg(v, "particles"))?;
+    let iterations = iterations.map_or(Ok(100), |v| count_arg(v, "iterations"))?;
+    let seed = seed.map_or(Ok(0), |v| crate::run::seed_arg(v, "seed"))?;
     let options = build_options(particles, iterations, options)?;
     if options.parallel && !batch {
         return Err(Kind::Pso.err(

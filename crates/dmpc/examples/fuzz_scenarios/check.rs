@@ -56,8 +56,11 @@ pub struct Budget {
 /// and the 4-robot family files): on 16 and 64 robots it would take most of the harness's time.
 pub const SQP_ROBOTS: usize = 4;
 /// The controllers each accepted mutant runs with.
-pub const CONTROLLERS: [ControllerKind; 3] =
-    [ControllerKind::Pso, ControllerKind::Sqp, ControllerKind::Pid];
+pub const CONTROLLERS: [ControllerKind; 3] = [
+    ControllerKind::Pso,
+    ControllerKind::Sqp,
+    ControllerKind::Pid,
+];
 /// How many findings (panics and violations) a tally keeps, the lowest case numbers first.
 pub const KEEP_FINDINGS: usize = 50;
 
@@ -334,7 +337,10 @@ pub fn describe(corpus: &Corpus, seed: u64, case: u64) -> String {
     let m = mutant(corpus, seed, case);
     let outcome = describe_text(corpus, Some(m.base), &m.text);
     let base = &corpus.bases[m.base].name;
-    format!("# case {case} from {base} ({:?} edits)\n{}\n# {outcome}", m.kind, m.text)
+    format!(
+        "# case {case} from {base} ({:?} edits)\n{}\n# {outcome}",
+        m.kind, m.text
+    )
 }
 
 /// What becomes of `text` (a mutant of base `base`, or any text), judged as a case.
@@ -413,7 +419,11 @@ fn round_trip(s: &Scenario) -> Result<(), Broken> {
 /// `s` cut to [`RUN_STEPS`] steps (one beyond [`RUN_ROBOTS`] robots) and the budgets of [`RUN_BUDGET`].
 fn shortened(s: &Scenario) -> Scenario {
     let mut short = s.clone();
-    let steps = if short.robots.len() > RUN_ROBOTS { 1 } else { RUN_STEPS };
+    let steps = if short.robots.len() > RUN_ROBOTS {
+        1
+    } else {
+        RUN_STEPS
+    };
     if short.steps() > steps {
         short.duration = steps as f64 * short.robot.sample_time;
     }
@@ -469,18 +479,55 @@ fn finite_record(r: &RunRecord, steps: usize) -> Result<(), String> {
         ("time", r.time.iter().all(|v| finite(*v))),
         (
             "states",
-            r.states.iter().flatten().all(|x| x.to_array().iter().all(|v| finite(*v))),
+            r.states
+                .iter()
+                .flatten()
+                .all(|x| x.to_array().iter().all(|v| finite(*v))),
         ),
-        ("torques", r.torques.iter().flatten().all(|u| u.iter().all(|v| finite(*v)))),
-        ("desired", r.desired.iter().flatten().all(|p| p.iter().all(|v| finite(*v)))),
-        ("errors", r.errors.iter().flatten().all(|p| p.iter().all(|v| finite(*v)))),
-        ("velocities", r.velocities.iter().flatten().all(|p| p.iter().all(|v| finite(*v)))),
-        ("consensus_error", r.consensus_error.iter().all(|v| finite(*v))),
+        (
+            "torques",
+            r.torques
+                .iter()
+                .flatten()
+                .all(|u| u.iter().all(|v| finite(*v))),
+        ),
+        (
+            "desired",
+            r.desired
+                .iter()
+                .flatten()
+                .all(|p| p.iter().all(|v| finite(*v))),
+        ),
+        (
+            "errors",
+            r.errors
+                .iter()
+                .flatten()
+                .all(|p| p.iter().all(|v| finite(*v))),
+        ),
+        (
+            "velocities",
+            r.velocities
+                .iter()
+                .flatten()
+                .all(|p| p.iter().all(|v| finite(*v))),
+        ),
+        (
+            "consensus_error",
+            r.consensus_error.iter().all(|v| finite(*v)),
+        ),
         (
             "nearest",
-            r.nearest.iter().flatten().chain(r.clearances.iter().flatten()).all(|v| !v.is_nan() && *v > f64::NEG_INFINITY),
+            r.nearest
+                .iter()
+                .flatten()
+                .chain(r.clearances.iter().flatten())
+                .all(|v| !v.is_nan() && *v > f64::NEG_INFINITY),
         ),
-        ("solve_time_us", r.solve_time_us.iter().flatten().all(|v| finite(*v))),
+        (
+            "solve_time_us",
+            r.solve_time_us.iter().flatten().all(|v| finite(*v)),
+        ),
     ];
     match series.iter().find(|(_, ok)| !ok) {
         Some((name, _)) => Err(format!("the record's {name} are not all finite")),

@@ -142,7 +142,12 @@ fn main() {
                 f.text
             );
             std::fs::write(&path, text).expect("a finding file");
-            println!("  {}: {} — {}", path.display(), f.kind, first_line(&f.message));
+            println!(
+                "  {}: {} — {}",
+                path.display(),
+                f.kind,
+                first_line(&f.message)
+            );
         }
     }
     if tally.panics + tally.violations > 0 {

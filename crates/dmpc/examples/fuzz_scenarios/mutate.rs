@@ -303,7 +303,10 @@ fn byte_edit(rng: &mut Xoshiro256PlusPlus, text: &mut Vec<u8>) {
 
 /// The byte range of the line holding byte `i`, newline included.
 fn line_around(text: &[u8], i: usize) -> (usize, usize) {
-    let s = text[..i].iter().rposition(|&c| c == b'\n').map_or(0, |k| k + 1);
+    let s = text[..i]
+        .iter()
+        .rposition(|&c| c == b'\n')
+        .map_or(0, |k| k + 1);
     let e = text[i..]
         .iter()
         .position(|&c| c == b'\n')
@@ -410,14 +413,19 @@ fn strange_value(rng: &mut Xoshiro256PlusPlus, old: Option<&Value>) -> Value {
         // Related to the old value: scaled, shifted, its type swapped, wrapped, resized.
         _ => match old {
             Some(Value::Float(x)) => match rng.random_range(0..5u32) {
-                0 => float(x * [-1.0, 10.0, 1e3, 1e-3, 1e6, 1e-9, 0.5, 1e100, 1e300, 1e-300][rng.random_range(0..10)]),
+                0 => float(
+                    x * [-1.0, 10.0, 1e3, 1e-3, 1e6, 1e-9, 0.5, 1e100, 1e300, 1e-300]
+                        [rng.random_range(0..10)],
+                ),
                 1 => float(x + [-1.0, 1.0, 1e-12, -1e-12][rng.random_range(0..4)]),
                 2 => Value::Integer(*x as i64),
                 3 => Value::String(x.to_string()),
                 _ => Value::Array(vec![Value::Float(*x)]),
             },
             Some(Value::Integer(x)) => match rng.random_range(0..5u32) {
-                0 => Value::Integer(x.wrapping_mul([-1, 2, 10, 1000, 1 << 20][rng.random_range(0..5)])),
+                0 => Value::Integer(
+                    x.wrapping_mul([-1, 2, 10, 1000, 1 << 20][rng.random_range(0..5)]),
+                ),
                 1 => Value::Integer(x.wrapping_add([-1, 1, -2][rng.random_range(0..3)])),
                 2 => float(*x as f64 + [0.0, 0.5][rng.random_range(0..2)]),
                 3 => Value::String(x.to_string()),
@@ -487,10 +495,10 @@ fn value_edit(rng: &mut Xoshiro256PlusPlus, corpus: &Corpus, base: &Base, tree: 
         }
         // A key or an item removed.
         7 => {
-            if let Some(path) = pick(rng, &base.paths) {
-                if path.set(tree, None).is_err() {
-                    remove_item(tree, &path);
-                }
+            if let Some(path) = pick(rng, &base.paths)
+                && path.set(tree, None).is_err()
+            {
+                remove_item(tree, &path);
             }
         }
         // An unknown key in a table of the file or at the top.
