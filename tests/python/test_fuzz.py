@@ -66,9 +66,9 @@ def array_of(rng: random.Random, n: int) -> Any:
     if k == 3:  # wrong dimensions
         return np.ones(rng.choice([(n, 1), (1, n), (n, n), (2, n, 1)]))
     if k == 4:  # a list with a wrong element
-        a: list[Any] = [1.0] * n
-        a[rng.randrange(n)] = rng.choice(WRONG)
-        return a
+        items: list[Any] = [1.0] * n
+        items[rng.randrange(n)] = rng.choice(WRONG)
+        return items
     if k == 5:
         return np.full(n, rng.choice([NAN, INF, 1e308]))
     if k == 6:
@@ -384,6 +384,31 @@ def test_bad_input_raises_a_named_error_and_never_crashes(group: str) -> None:
     assert result["cases"] == cases
     shown = "\n".join(f"{f['kind']}: {f['call']}\n    {f['message']}" for f in result["findings"][:10])
     assert not result["findings"], f"{len(result['findings'])} findings:\n{shown}"
+
+
+def test_what_the_fuzzer_found_stays_fixed() -> None:
+    """The findings of this harness (docs/testing.md), one call each."""
+    import mwmr
+
+    model = mwmr.RobotModel()
+    with pytest.raises(mwmr.ModelError, match=r"`state\[3\]` must be a finite number"):
+        model.derivative([0.0, 0.0, 0.0, NAN, 0.0, 0.0, 0.0], [0.0] * 4)
+    with pytest.raises(mwmr.ModelError, match="`torque"):
+        model.saturate([INF, 0.0, 0.0, 0.0])
+    with pytest.raises(mwmr.ModelError, match="`theta`"):
+        model.world_velocity(NAN, [1.0] * 4)
+    with pytest.raises(mwmr.ModelError, match="not finite"):
+        model.wheel_speeds_for_body_velocity([1e308, 1e308, 1e308])
+    fun = lambda x: float(np.sum(x**2))  # noqa: E731
+    with pytest.raises(mwmr.PsoError, match="`particles`"):
+        mwmr.pso_minimize(fun, [-1.0], [1.0], particles=-1)
+    with pytest.raises(mwmr.PsoError, match="`w_min`"):
+        mwmr.pso_minimize(fun, [-1.0], [1.0], w_min="sequential")
+    with pytest.raises(mwmr.PsoError, match="`x0`"):
+        mwmr.pso_minimize(fun, [-1.0], [1.0], x0=[INF])
+    s = mwmr.Scenario.load(EXAMPLE)
+    with pytest.raises((TypeError, ValueError), match="duration"):
+        s.set("duration", np.array("x"))
 
 
 if __name__ == "__main__":

@@ -177,7 +177,6 @@ impl Scenario {
     ) -> Result<(Scenario, Vec<String>), ScenarioError> {
         let scenario: Scenario = match toml::from_str(text) {
             Ok(s) => {
-                let s = Self::with_preset_base(s, text).map_err(|e| e.located(origin, None))?;
                 // The reader ignores the extra elements of a fixed-size array: say so instead.
                 if let (Ok(file), Ok(read)) = (toml::from_str(text), toml::Value::try_from(&s)) {
                     lengths::check_lengths(&file, &read).map_err(|e| {
@@ -185,7 +184,7 @@ impl Scenario {
                         e.located(origin, pos)
                     })?;
                 }
-                s
+                Self::with_preset_base(s, text).map_err(|e| e.located(origin, None))?
             }
             Err(e) => {
                 let pos = e.span().map(|sp| line_col(text, sp.start));
