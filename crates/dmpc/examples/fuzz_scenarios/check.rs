@@ -90,6 +90,9 @@ pub struct Tally {
     pub accepted: u64,
     /// Accepted mutants equal to their base file's scenario (comments, spacing): not run again.
     pub unchanged: u64,
+    /// Accepted mutants whose cut-down copy ([`RUN_STEPS`], [`RUN_BUDGET`]) does not validate
+    /// (e.g. a failure timed after the cut): not run.
+    pub uncut: u64,
     /// Rejected as TOML (syntax).
     pub rejected_syntax: u64,
     /// Rejected by the scenario's schema (unknown keys, wrong types, missing fields).
@@ -125,6 +128,7 @@ impl Tally {
         self.byte_mutants += other.byte_mutants;
         self.accepted += other.accepted;
         self.unchanged += other.unchanged;
+        self.uncut += other.uncut;
         self.rejected_syntax += other.rejected_syntax;
         self.rejected_schema += other.rejected_schema;
         self.rejected_validation += other.rejected_validation;
@@ -186,8 +190,15 @@ pub fn install_quiet_panic_hook() {
 
 /// What became of one case, for the tally.
 enum Outcome {
-    Accepted { unchanged: bool, runs: [RunEnd; 3] },
-    Rejected { stage: Stage, named: Named },
+    Accepted {
+        unchanged: bool,
+        uncut: bool,
+        runs: [RunEnd; 3],
+    },
+    Rejected {
+        stage: Stage,
+        named: Named,
+    },
 }
 
 #[derive(Clone, Copy)]
@@ -229,9 +240,14 @@ fn one_case(corpus: &Corpus, seed: u64, case: u64, tally: &mut Tally) {
         text: m.text.clone(),
     };
     let key = match result {
-        Ok(Ok(Outcome::Accepted { unchanged, runs })) => {
+        Ok(Ok(Outcome::Accepted {
+            unchanged,
+            uncut,
+            runs,
+        })) => {
             tally.accepted += 1;
             tally.unchanged += u64::from(unchanged);
+            tally.uncut += u64::from(uncut);
             let mut key = 1u64;
             for (c, end) in runs.iter().enumerate() {
                 match end {
@@ -309,6 +325,14 @@ fn judge(corpus: &Corpus, base: Option<usize>, text: &str) -> Result<Outcome, Br
     let mut runs = [RunEnd::Skipped; 3];
     if !unchanged {
         let short = shortened(&scenario);
+        // A cut that no longer validates (an event after the cut end, say) is not run.
+        if short.validate().is_err() {
+            return Ok(Outcome::Accepted {
+                unchanged,
+                uncut: true,
+                runs,
+            });
+        }
         for (c, kind) in CONTROLLERS.into_iter().enumerate() {
             if kind == ControllerKind::Sqp && short.robots.len() > SQP_ROBOTS {
                 continue;
@@ -329,7 +353,11 @@ fn judge(corpus: &Corpus, base: Option<usize>, text: &str) -> Result<Outcome, Br
             };
         }
     }
-    Ok(Outcome::Accepted { unchanged, runs })
+    Ok(Outcome::Accepted {
+        unchanged,
+        uncut: false,
+        runs,
+    })
 }
 
 /// Case `case`'s mutant and what became of it, for replaying one case by hand.

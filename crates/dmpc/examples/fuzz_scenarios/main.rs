@@ -172,10 +172,12 @@ fn print_summary(t: &Tally, seconds: f64) {
         t.cases - t.byte_mutants
     );
     println!(
-        "accepted   {:>9}  ({:.1} %; {} equal to their file, not run again)",
+        "accepted   {:>9}  ({:.1} %; {} equal to their file, not run again; {} not runnable \
+         when cut down)",
         t.accepted,
         pct(t.accepted),
-        t.unchanged
+        t.unchanged,
+        t.uncut
     );
     println!(
         "rejected   {:>9}  ({:.1} %): syntax {}, schema {}, validation {}",
