@@ -4,9 +4,12 @@
 //! Exit codes: 0 success, 2 bad input or usage, 1 a failure during a run, 130 interrupted.
 
 mod bench_scale;
+#[cfg(feature = "zenoh")]
+mod distributed;
 mod generate;
 mod output;
 mod plots;
+mod transport;
 
 use anyhow::Context;
 use clap::{Args, Parser, Subcommand};
@@ -19,6 +22,7 @@ use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
+use transport::{Transport, ZenohArgs};
 
 /// Set by the SIGINT handler; polled by every step's callback.
 static INTERRUPTED: AtomicBool = AtomicBool::new(false);
@@ -49,6 +53,13 @@ enum Command {
         /// The scenario file (TOML, see docs/scenarios.md).
         scenario: PathBuf,
     },
+    /// One robot's agent as its own process, joining a `run --transport zenoh` world.
+    #[cfg(feature = "zenoh")]
+    Agent(distributed::agent::AgentArgs),
+    /// Step round trip over Zenoh for 4, 16 and 64 agent processes, and Example 1's real-time
+    /// factor over Zenoh against memory (docs/benchmarks.md, "Over Zenoh").
+    #[cfg(feature = "zenoh")]
+    BenchZenoh(distributed::bench::BenchZenohArgs),
 }
 
 #[derive(Debug, Args)]
@@ -73,6 +84,12 @@ struct RunArgs {
     /// No progress bar.
     #[arg(long, short)]
     quiet: bool,
+    /// Where the robots' agents run: `memory` (this process) or `zenoh` (one `mwmr-sim agent`
+    /// process per robot; README, "Distribution").
+    #[arg(long, value_enum, default_value_t = Transport::Memory)]
+    transport: Transport,
+    #[command(flatten)]
+    zenoh: ZenohArgs,
 }
 
 #[derive(Debug, Args)]
@@ -136,6 +153,12 @@ fn main() -> ExitCode {
         Command::Validate { scenario } => cmd_validate(&scenario),
         Command::Generate(a) => cmd_generate(&a),
         Command::BenchScale(a) => bench_scale::bench_scale(&a).map_err(Failure::Input),
+        #[cfg(feature = "zenoh")]
+        Command::Agent(a) => cmd_agent(&a),
+        #[cfg(feature = "zenoh")]
+        Command::BenchZenoh(a) => {
+            distributed::bench::bench_zenoh(&a, &INTERRUPTED).map_err(Failure::Input)
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -236,9 +259,14 @@ fn cmd_run(a: &RunArgs) -> Result<(), Failure> {
     print_warnings(&a.scenario, &warnings);
     let controller = a.controller.unwrap_or(scenario.controller);
     let seed = a.seed.unwrap_or(scenario.seed);
+    if a.transport == Transport::Memory
+        && let Some(option) = a.zenoh.zenoh_only_option()
+    {
+        return Err(Failure::Input(format!("{option} needs --transport zenoh")));
+    }
     let bar = progress_bar(a.quiet, scenario.steps() as u64, controller.as_str());
     let (started, t_s) = (std::time::Instant::now(), scenario.robot.sample_time);
-    let record = run(&scenario, controller, seed, &mut |done, _total| {
+    let mut on_step = |done: usize, _total: usize| {
         bar.set_position(done as u64);
         // The real-time factor so far: simulated seconds per wall-clock second.
         let wall = started.elapsed().as_secs_f64();
@@ -249,7 +277,15 @@ fn cmd_run(a: &RunArgs) -> Result<(), Failure> {
             ));
         }
         !INTERRUPTED.load(Ordering::SeqCst)
-    });
+    };
+    let record = match a.transport {
+        Transport::Memory => run(&scenario, controller, seed, &mut on_step),
+        Transport::Zenoh => {
+            let r = run_zenoh(a, &scenario, controller, seed, &mut on_step);
+            bar.finish_and_clear();
+            r?
+        }
+    };
     bar.finish_and_clear();
     let record = record?;
     let written = match &a.out {
@@ -277,6 +313,71 @@ fn cmd_run(a: &RunArgs) -> Result<(), Failure> {
         }
     }
     Ok(())
+}
+
+/// `run --transport zenoh`: the record, or why there is none; the transport's figures go to
+/// standard error (the summary stays that of the in-memory run).
+#[cfg(feature = "zenoh")]
+fn run_zenoh(
+    a: &RunArgs,
+    scenario: &Scenario,
+    controller: ControllerKind,
+    seed: u64,
+    on_step: &mut dyn FnMut(usize, usize) -> bool,
+) -> Result<Result<RunRecord, SimError>, Failure> {
+    use distributed::world::StartError;
+    use distributed::{ZenohRunError, run_over_zenoh, world_options};
+    let start = |e: StartError| match e {
+        StartError::Input(m) => Failure::Input(m),
+        StartError::Interrupted => Failure::Interrupted,
+    };
+    let options = world_options(&a.zenoh, &a.scenario, a.preset, controller, seed).map_err(start)?;
+    match run_over_zenoh(scenario, &options, &INTERRUPTED, on_step) {
+        Ok((record, report)) => {
+            let mut rtt = report.round_trips_us.clone();
+            let t = mwmr_dmpc::sim::metrics::TimingStats::from_samples(&mut rtt);
+            eprintln!(
+                "zenoh: {} agents via {}; step round trip p50 {:.0} µs, p99 {:.0} µs; {} late \
+                 replies",
+                scenario.robots.len(),
+                report.endpoint,
+                t.p50,
+                t.p99,
+                report.late_replies
+            );
+            Ok(Ok(record))
+        }
+        Err(ZenohRunError::Start(e)) => Err(start(e)),
+        Err(ZenohRunError::Run(e)) => Ok(Err(e)),
+    }
+}
+
+#[cfg(not(feature = "zenoh"))]
+fn run_zenoh(
+    _: &RunArgs,
+    _: &Scenario,
+    _: ControllerKind,
+    _: u64,
+    _: &mut dyn FnMut(usize, usize) -> bool,
+) -> Result<Result<RunRecord, SimError>, Failure> {
+    Err(Failure::Input(
+        "--transport zenoh: this mwmr-sim was built without the `zenoh` feature; build it with \
+         `cargo build --release --features mwmr-sim/zenoh`"
+            .to_owned(),
+    ))
+}
+
+/// `mwmr-sim agent`: exit 0 when the world says stop, 2 on bad input or a disagreement, 1 when
+/// the world goes away mid-run.
+#[cfg(feature = "zenoh")]
+fn cmd_agent(a: &distributed::agent::AgentArgs) -> Result<(), Failure> {
+    use distributed::agent::{AgentFailure, run_agent};
+    run_agent(a).map_err(|e| match e {
+        AgentFailure::Input(m) => Failure::Input(m),
+        AgentFailure::WorldGone => {
+            Failure::Run(anyhow::anyhow!("the world has gone; this agent stops"))
+        }
+    })
 }
 
 fn opt(v: Option<f64>, unit: &str) -> String {
