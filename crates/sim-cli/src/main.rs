@@ -131,7 +131,9 @@ impl From<SimError> for Failure {
     fn from(e: SimError) -> Self {
         match e {
             SimError::Interrupted => Failure::Interrupted,
-            e @ SimError::Diverged { .. } => Failure::Run(anyhow::anyhow!(e)),
+            e @ (SimError::Diverged { .. } | SimError::Transport(_)) => {
+                Failure::Run(anyhow::anyhow!(e))
+            }
             // Everything else `run` reports comes from the scenario's content.
             other => Failure::Input(other.to_string()),
         }

@@ -13,7 +13,7 @@ use super::wire::{
 };
 use mwmr_dmpc::Scenario;
 use mwmr_dmpc::messages::RobotId;
-use mwmr_dmpc::sim::fleet::{AgentInput, AgentReply, RobotAgent};
+use super::fleet::{AgentInput, AgentReply, RobotAgent};
 use std::path::PathBuf;
 use std::sync::mpsc;
 use std::time::{Duration, Instant};

@@ -12,7 +12,7 @@ use super::world::{StartError, WorldOptions, ZenohFleet};
 use super::{ZenohRunError, run_over_zenoh};
 use clap::Args;
 use mwmr_dmpc::messages::AgentMessage;
-use mwmr_dmpc::sim::fleet::{AgentInput, Fleet, SensedRobot};
+use super::fleet::{AgentInput, Fleet, SensedRobot};
 use mwmr_dmpc::sim::generate::{FormationShape, GenerateOptions, generate, to_compact_toml};
 use mwmr_dmpc::sim::metrics::TimingStats;
 use mwmr_dmpc::sim::run::run;

@@ -16,6 +16,8 @@
 //! - `agent.rs`: `mwmr-sim agent`;
 //! - `bench.rs`: `mwmr-sim bench-zenoh` (docs/benchmarks.md, "Over Zenoh").
 
+pub(crate) mod fleet_stub;
+use fleet_stub as fleet;
 pub mod agent;
 pub mod bench;
 mod session;
@@ -24,7 +26,7 @@ pub mod wire;
 pub mod world;
 
 use crate::transport::ZenohArgs;
-use mwmr_dmpc::sim::fleet::run_fleet;
+use fleet::run_fleet;
 use mwmr_dmpc::sim::run::RunRecord;
 use mwmr_dmpc::{ControllerKind, Preset, Scenario, SimError};
 use std::path::Path;

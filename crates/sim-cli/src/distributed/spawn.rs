@@ -89,14 +89,6 @@ impl AgentProcesses {
         out
     }
 
-    /// Process ids by robot (the kill test uses them).
-    pub fn pids(&self) -> Vec<(RobotId, u32)> {
-        self.children
-            .iter()
-            .map(|s| (s.robot, s.child.id()))
-            .collect()
-    }
-
     /// Closes every child's standard input, waits up to `grace` for them to exit, then kills
     /// the rest; reaps all. Idempotent.
     pub fn shutdown(&mut self, grace: Duration) {

@@ -12,7 +12,7 @@
 //! when the other has gone.
 
 use mwmr_dmpc::messages::{AgentMessage, RobotId};
-use mwmr_dmpc::sim::fleet::{AgentReply, SensedRobot};
+use super::fleet::{AgentReply, SensedRobot};
 use mwmr_dmpc::{ControllerKind, Preset, Scenario};
 use mwmr_model::State;
 use serde::{Deserialize, Serialize};

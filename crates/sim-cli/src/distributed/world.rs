@@ -17,7 +17,7 @@ use super::wire::{
     encode, id_of_key, scenario_hash, to_agent,
 };
 use mwmr_dmpc::messages::{AgentMessage, RobotId};
-use mwmr_dmpc::sim::fleet::{AgentInput, AgentReply, Fleet};
+use super::fleet::{AgentInput, AgentReply, Fleet};
 use mwmr_dmpc::{ControllerKind, Preset, Scenario, SimError};
 use mwmr_model::State;
 use std::collections::HashMap;
@@ -67,7 +67,6 @@ pub enum StartError {
 
 enum Event {
     Message(Vec<u8>),
-    Joined(RobotId),
     Gone(RobotId),
 }
 
@@ -159,11 +158,10 @@ impl ZenohFleet {
             .declare_subscriber(AGENTS_ALIVE)
             .history(true)
             .callback(move |s| {
-                if let Some(id) = id_of_key(s.key_expr().as_str()) {
-                    let _ = tx.send(match s.kind() {
-                        SampleKind::Put => Event::Joined(id),
-                        SampleKind::Delete => Event::Gone(id),
-                    });
+                if s.kind() == SampleKind::Delete
+                    && let Some(id) = id_of_key(s.key_expr().as_str())
+                {
+                    let _ = tx.send(Event::Gone(id));
                 }
             })
             .wait()
@@ -222,6 +220,11 @@ impl ZenohFleet {
             session,
         };
         fleet.handshake(scenario, opts)?;
+        eprintln!(
+            "zenoh: {} agents joined at {}",
+            fleet.ids.len(),
+            fleet.endpoint
+        );
         Ok(fleet)
     }
 
@@ -346,11 +349,6 @@ impl ZenohFleet {
         &self.endpoint
     }
 
-    /// Process ids of the spawned agents, by robot.
-    pub fn pids(&self) -> Vec<(RobotId, u32)> {
-        self.processes.pids()
-    }
-
     /// Round trip of every step all robots answered (µs): the first input out to the last reply
     /// in.
     pub fn round_trips_us(&self) -> &[f64] {
@@ -409,7 +407,7 @@ impl ZenohFleet {
                         want[i] = false;
                     }
                 }
-                Ok(Event::Joined(_)) | Err(mpsc::RecvTimeoutError::Timeout) => {}
+                Err(mpsc::RecvTimeoutError::Timeout) => {}
                 Err(mpsc::RecvTimeoutError::Disconnected) => {
                     return Err(transport("the world's zenoh session closed"));
                 }
