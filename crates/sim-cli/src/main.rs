@@ -333,7 +333,8 @@ fn run_zenoh(
         StartError::Input(m) => Failure::Input(m),
         StartError::Interrupted => Failure::Interrupted,
     };
-    let options = world_options(&a.zenoh, &a.scenario, a.preset, controller, seed).map_err(start)?;
+    let options =
+        world_options(&a.zenoh, &a.scenario, a.preset, controller, seed).map_err(start)?;
     match run_over_zenoh(scenario, &options, &INTERRUPTED, on_step) {
         Ok((record, report)) => {
             let mut rtt = report.round_trips_us.clone();

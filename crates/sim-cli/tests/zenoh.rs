@@ -21,8 +21,8 @@ fn text(b: &[u8]) -> String {
 }
 
 fn scratch(name: &str) -> PathBuf {
-    let d = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join(format!("zenoh-{name}-{}", std::process::id()));
+    let d =
+        Path::new(env!("CARGO_TARGET_TMPDIR")).join(format!("zenoh-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&d);
     std::fs::create_dir_all(&d).expect("scratch dir");
     d
@@ -101,8 +101,19 @@ fn example1_shortened_is_bit_identical_over_zenoh() {
     let scenario = shortened(1, 1.0, &dir);
     let s = scenario.to_str().expect("utf-8");
     for controller in ["pso", "pid"] {
-        let (m, z) = (dir.join(format!("m-{controller}")), dir.join(format!("z-{controller}")));
-        let common = ["run", s, "--quiet", "--seed", "1", "--controller", controller];
+        let (m, z) = (
+            dir.join(format!("m-{controller}")),
+            dir.join(format!("z-{controller}")),
+        );
+        let common = [
+            "run",
+            s,
+            "--quiet",
+            "--seed",
+            "1",
+            "--controller",
+            controller,
+        ];
         run_ok(&[&common[..], &["--out", m.to_str().expect("utf-8")]].concat());
         let out = run_ok(
             &[
@@ -111,7 +122,11 @@ fn example1_shortened_is_bit_identical_over_zenoh() {
             ]
             .concat(),
         );
-        assert!(text(&out.stderr).contains("0 late"), "{}", text(&out.stderr));
+        assert!(
+            text(&out.stderr).contains("0 late"),
+            "{}",
+            text(&out.stderr)
+        );
         same_files(&m, &z);
     }
 }
@@ -150,7 +165,13 @@ fn alive(pid: u32) -> bool {
 }
 
 /// Starts a world over Zenoh and returns it once its agents have joined, with their pids.
-fn start_world(args: &[&str]) -> (Child, BufReader<std::process::ChildStderr>, Vec<(u32, String)>) {
+fn start_world(
+    args: &[&str],
+) -> (
+    Child,
+    BufReader<std::process::ChildStderr>,
+    Vec<(u32, String)>,
+) {
     let mut child = bin()
         .args(args)
         .stdout(Stdio::piped())
@@ -212,7 +233,10 @@ fn killing_an_agent_mid_run_goes_on_and_names_the_robot() {
     let failures = v["failures"].as_array().expect("failures in the summary");
     assert!(!failures.is_empty(), "{summary}");
     assert_eq!(failures[0]["robot"], 3, "{summary}");
-    assert!(failures[0]["step"].as_u64().expect("a step") > 0, "{summary}");
+    assert!(
+        failures[0]["step"].as_u64().expect("a step") > 0,
+        "{summary}"
+    );
     for (pid, cmd) in &agents {
         assert!(!alive(*pid), "agent {pid} ({cmd}) outlived the run");
     }
@@ -248,24 +272,51 @@ fn a_scenario_the_agent_and_the_world_disagree_on_exits_2_on_both_sides() {
     std::fs::write(&other, src.replace("duration = 1.0", "duration = 1.5")).expect("write");
     let endpoint = format!("tcp/127.0.0.1:{}", free_port());
     let mut world = bin()
-        .args(["run", scenario.to_str().expect("utf-8"), "--quiet", "--transport", "zenoh"])
-        .args(["--listen", &endpoint, "--external", "2", "--join-timeout-s", "60"])
+        .args([
+            "run",
+            scenario.to_str().expect("utf-8"),
+            "--quiet",
+            "--transport",
+            "zenoh",
+        ])
+        .args([
+            "--listen",
+            &endpoint,
+            "--external",
+            "2",
+            "--join-timeout-s",
+            "60",
+        ])
         .stderr(Stdio::piped())
         .spawn()
         .expect("spawn world");
     std::thread::sleep(Duration::from_millis(500));
     let agent = bin()
-        .args(["agent", "--connect", &endpoint, "--robot", "2", "--scenario"])
+        .args([
+            "agent",
+            "--connect",
+            &endpoint,
+            "--robot",
+            "2",
+            "--scenario",
+        ])
         .arg(&other)
         .output()
         .expect("agent runs");
     assert_eq!(agent.status.code(), Some(2), "{}", text(&agent.stderr));
-    assert!(text(&agent.stderr).contains("different scenario"), "{}", text(&agent.stderr));
+    assert!(
+        text(&agent.stderr).contains("different scenario"),
+        "{}",
+        text(&agent.stderr)
+    );
     let status = wait_for(&mut world, Duration::from_secs(30));
     let mut err = String::new();
     let _ = std::io::Read::read_to_string(&mut world.stderr.take().expect("stderr"), &mut err);
     assert_eq!(status.code(), Some(2), "{err}");
-    assert!(err.contains("robot 2") && err.contains("different scenario"), "{err}");
+    assert!(
+        err.contains("robot 2") && err.contains("different scenario"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -280,22 +331,51 @@ fn bad_endpoints_and_a_port_in_use_exit_2() {
         ("tcp/127.0.0.1", "tcp/HOST:PORT"),
     ] {
         let out = bin()
-            .args(["run", s, "--quiet", "--transport", "zenoh", "--listen", listen])
+            .args([
+                "run",
+                s,
+                "--quiet",
+                "--transport",
+                "zenoh",
+                "--listen",
+                listen,
+            ])
             .output()
             .expect("runs");
-        assert_eq!(out.status.code(), Some(2), "{listen}: {}", text(&out.stderr));
-        assert!(text(&out.stderr).contains(says), "{listen}: {}", text(&out.stderr));
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "{listen}: {}",
+            text(&out.stderr)
+        );
+        assert!(
+            text(&out.stderr).contains(says),
+            "{listen}: {}",
+            text(&out.stderr)
+        );
     }
     // An agent with nobody at its endpoint gives up within its join timeout.
     let nobody = format!("tcp/127.0.0.1:{}", free_port());
     let started = Instant::now();
     let out = bin()
-        .args(["agent", "--connect", &nobody, "--scenario", s, "--robot", "1"])
+        .args([
+            "agent",
+            "--connect",
+            &nobody,
+            "--scenario",
+            s,
+            "--robot",
+            "1",
+        ])
         .args(["--join-timeout-s", "2"])
         .output()
         .expect("runs");
     assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
-    assert!(text(&out.stderr).contains("cannot reach"), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stderr).contains("cannot reach"),
+        "{}",
+        text(&out.stderr)
+    );
     assert!(started.elapsed() < Duration::from_secs(20));
     // Options of the zenoh transport are refused without it.
     let out = bin()

@@ -8,12 +8,13 @@
 
 use super::session::open_agent;
 use super::wire::{
-    FromAgent, PROTOCOL, StepInput, ToAgent, WORLD_ALIVE, agent_alive, decode, encode,
-    from_agent, scenario_hash, to_agent,
+    FromAgent, PROTOCOL, StepInput, ToAgent, WORLD_ALIVE, agent_alive, decode, encode, from_agent,
+    scenario_hash, to_agent,
 };
 use mwmr_dmpc::Scenario;
-use mwmr_dmpc::messages::RobotId;
-use super::fleet::{AgentInput, AgentReply, RobotAgent};
+use mwmr_dmpc::compensator::DriveCommand;
+use mwmr_dmpc::messages::{AgentMessage, RobotId};
+use mwmr_dmpc::sim::fleet::{AgentInput, AgentReply, RobotAgent};
 use std::path::PathBuf;
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
@@ -181,7 +182,12 @@ pub fn run_agent(a: &AgentArgs) -> Result<(), AgentFailure> {
         scenario_hash: ours,
     })?;
 
-    let mut echo = AgentReply::default();
+    let mut echo = AgentReply {
+        command: DriveCommand::default(),
+        message: AgentMessage::default(),
+        solve_time_us: 0.0,
+        fallback: false,
+    };
     loop {
         match next(&rx, Duration::from_secs(3600))? {
             Some(ToAgent::Announce { state }) => {

@@ -12,7 +12,7 @@ use super::world::{StartError, WorldOptions, ZenohFleet};
 use super::{ZenohRunError, run_over_zenoh};
 use clap::Args;
 use mwmr_dmpc::messages::AgentMessage;
-use super::fleet::{AgentInput, Fleet, SensedRobot};
+use mwmr_dmpc::sim::fleet::{AgentInput, Fleet, SensedRobot};
 use mwmr_dmpc::sim::generate::{FormationShape, GenerateOptions, generate, to_compact_toml};
 use mwmr_dmpc::sim::metrics::TimingStats;
 use mwmr_dmpc::sim::run::run;
@@ -48,7 +48,10 @@ pub struct BenchZenohArgs {
 /// A message for the user (exit 2).
 pub fn bench_zenoh(a: &BenchZenohArgs, interrupted: &'static AtomicBool) -> Result<(), String> {
     let exe = std::env::current_exe().map_err(|e| format!("finding this program: {e}"))?;
-    println!("step round trip over Zenoh on loopback (echo agents, {} steps)", a.steps);
+    println!(
+        "step round trip over Zenoh on loopback (echo agents, {} steps)",
+        a.steps
+    );
     println!(
         "{:>7} {:>11} {:>10} {:>10} {:>10}",
         "agents", "neighbours", "KiB/step", "p50 µs", "p99 µs"
@@ -155,10 +158,8 @@ fn round_trip(
         ..GenerateOptions::default()
     })
     .map_err(|e| e.message)?;
-    let file = std::env::temp_dir().join(format!(
-        "mwmr-bench-zenoh-{}-{n}.toml",
-        std::process::id()
-    ));
+    let file =
+        std::env::temp_dir().join(format!("mwmr-bench-zenoh-{}-{n}.toml", std::process::id()));
     let text = to_compact_toml(&scenario, "bench-zenoh").map_err(|e| e.message)?;
     std::fs::write(&file, text).map_err(|e| format!("writing {}: {e}", file.display()))?;
     let options = WorldOptions {
@@ -247,5 +248,9 @@ fn round_trip(
         }
     }
     let mut rtt = fleet.round_trips_us()[10..].to_vec();
-    Ok((neighbours, bytes as f64 / 1024.0, TimingStats::from_samples(&mut rtt)))
+    Ok((
+        neighbours,
+        bytes as f64 / 1024.0,
+        TimingStats::from_samples(&mut rtt),
+    ))
 }

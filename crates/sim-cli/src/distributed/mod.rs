@@ -16,8 +16,6 @@
 //! - `agent.rs`: `mwmr-sim agent`;
 //! - `bench.rs`: `mwmr-sim bench-zenoh` (docs/benchmarks.md, "Over Zenoh").
 
-pub(crate) mod fleet_stub;
-use fleet_stub as fleet;
 pub mod agent;
 pub mod bench;
 mod session;
@@ -26,8 +24,8 @@ pub mod wire;
 pub mod world;
 
 use crate::transport::ZenohArgs;
-use fleet::run_fleet;
 use mwmr_dmpc::sim::run::RunRecord;
+use mwmr_dmpc::sim::run::run_fleet;
 use mwmr_dmpc::{ControllerKind, Preset, Scenario, SimError};
 use std::path::Path;
 use std::sync::atomic::AtomicBool;

@@ -134,7 +134,11 @@ pub fn open_agent(connect: &[String], timeout: Duration) -> Result<Session, Stri
     };
     set(&mut c, "connect/endpoints", &json_list(connect))?;
     set(&mut c, "connect/exit_on_failure", "true")?;
-    set(&mut c, "connect/timeout_ms", &timeout.as_millis().to_string())?;
+    set(
+        &mut c,
+        "connect/timeout_ms",
+        &timeout.as_millis().to_string(),
+    )?;
     zenoh::open(c).wait().map_err(|e| {
         format!(
             "cannot reach the world at {}: {e} (is `mwmr-sim run … --transport zenoh` listening \

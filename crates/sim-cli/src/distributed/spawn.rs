@@ -62,7 +62,10 @@ impl AgentProcesses {
                 cmd.process_group(0);
             }
             let mut child = cmd.spawn().map_err(|e| {
-                format!("starting the agent of robot {robot} ({}): {e}", exe.display())
+                format!(
+                    "starting the agent of robot {robot} ({}): {e}",
+                    exe.display()
+                )
             })?;
             let stdin = child.stdin.take();
             all.children.push(Spawned {

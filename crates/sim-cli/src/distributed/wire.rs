@@ -12,7 +12,7 @@
 //! when the other has gone.
 
 use mwmr_dmpc::messages::{AgentMessage, RobotId};
-use super::fleet::{AgentReply, SensedRobot};
+use mwmr_dmpc::sim::fleet::{AgentReply, SensedRobot};
 use mwmr_dmpc::{ControllerKind, Preset, Scenario};
 use mwmr_model::State;
 use serde::{Deserialize, Serialize};
@@ -187,7 +187,15 @@ mod tests {
     /// from a fixed xorshift sequence of bit patterns.
     fn doubles(n: usize) -> Vec<f64> {
         let mut s: u64 = 0x9e37_79b9_7f4a_7c15;
-        let mut out = vec![0.0, -0.0, f64::MIN_POSITIVE, 5e-324, f64::MAX, -f64::MAX, 0.1];
+        let mut out = vec![
+            0.0,
+            -0.0,
+            f64::MIN_POSITIVE,
+            5e-324,
+            f64::MAX,
+            -f64::MAX,
+            0.1,
+        ];
         while out.len() < n {
             s ^= s << 13;
             s ^= s >> 7;
@@ -207,12 +215,18 @@ mod tests {
             sender: 3,
             step: 17,
             offset: [v[0], v[1]],
-            controls: v[2..402].chunks(4).map(|c| [c[0], c[1], c[2], c[3]]).collect(),
+            controls: v[2..402]
+                .chunks(4)
+                .map(|c| [c[0], c[1], c[2], c[3]])
+                .collect(),
             states: v[402..1102]
                 .chunks(7)
                 .map(|c| [c[0], c[1], c[2], c[3], c[4], c[5], c[6]])
                 .collect(),
-            reference: v[1102..1402].chunks(3).map(|c| [c[0], c[1], c[2]]).collect(),
+            reference: v[1102..1402]
+                .chunks(3)
+                .map(|c| [c[0], c[1], c[2]])
+                .collect(),
             hops: 2,
         };
         let state = State::new(

@@ -17,7 +17,7 @@ use super::wire::{
     encode, id_of_key, scenario_hash, to_agent,
 };
 use mwmr_dmpc::messages::{AgentMessage, RobotId};
-use super::fleet::{AgentInput, AgentReply, Fleet};
+use mwmr_dmpc::sim::fleet::{AgentInput, AgentReply, Fleet};
 use mwmr_dmpc::{ControllerKind, Preset, Scenario, SimError};
 use mwmr_model::State;
 use std::collections::HashMap;
@@ -198,11 +198,15 @@ impl ZenohFleet {
                  mwmr-sim agent --connect {} --scenario {} --robot ID",
                 list.join(", "),
                 opts.join_timeout.as_secs(),
-                listen.first().or(opts.connect.first()).map_or("tcp/HOST:PORT", |e| e),
+                listen
+                    .first()
+                    .or(opts.connect.first())
+                    .map_or("tcp/HOST:PORT", |e| e),
                 opts.scenario_file.display()
             );
         }
-        let index: HashMap<RobotId, usize> = ids.iter().enumerate().map(|(i, &id)| (id, i)).collect();
+        let index: HashMap<RobotId, usize> =
+            ids.iter().enumerate().map(|(i, &id)| (id, i)).collect();
         let mut fleet = ZenohFleet {
             gone: vec![false; ids.len()],
             ids,
@@ -279,17 +283,18 @@ impl ZenohFleet {
                 continue;
             };
             match message {
-                FromAgent::Hello {
-                    protocol, whom, ..
-                } => {
+                FromAgent::Hello { protocol, whom, .. } => {
                     if protocol != PROTOCOL {
                         let reason = format!(
                             "robot {robot}'s agent ({whom}) speaks protocol {protocol}, the \
                              world {PROTOCOL}: run the same mwmr-sim version on both sides"
                         );
-                        let _ = self.put(i, &ToAgent::Reject {
-                            reason: reason.clone(),
-                        });
+                        let _ = self.put(
+                            i,
+                            &ToAgent::Reject {
+                                reason: reason.clone(),
+                            },
+                        );
                         return Err(fail(reason));
                     }
                     match &join[i] {
@@ -320,7 +325,9 @@ impl ZenohFleet {
                     join[i] = Join::Ready;
                 }
                 FromAgent::Failed { reason, .. } => {
-                    return Err(fail(format!("robot {robot}'s agent could not start: {reason}")));
+                    return Err(fail(format!(
+                        "robot {robot}'s agent could not start: {reason}"
+                    )));
                 }
                 FromAgent::Announced { .. } | FromAgent::Reply { .. } => {}
             }
@@ -477,9 +484,7 @@ impl Fleet for ZenohFleet {
         let deadline = started + self.step_timeout;
         let mut late = 0;
         self.collect(&mut want, deadline, &mut |i, m| match m {
-            FromAgent::Reply {
-                step: s, reply, ..
-            } if s == step => {
+            FromAgent::Reply { step: s, reply, .. } if s == step => {
                 replies[i] = Some(reply);
                 true
             }
@@ -490,7 +495,11 @@ impl Fleet for ZenohFleet {
             _ => false,
         })?;
         self.late += late;
-        if replies.iter().zip(inputs).all(|(r, i)| r.is_some() || i.is_none()) {
+        if replies
+            .iter()
+            .zip(inputs)
+            .all(|(r, i)| r.is_some() || i.is_none())
+        {
             self.round_trips_us
                 .push(started.elapsed().as_secs_f64() * 1e6);
         }
