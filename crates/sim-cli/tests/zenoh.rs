@@ -205,7 +205,8 @@ fn signal(pid: u32, sig: &str) {
 #[test]
 fn killing_an_agent_mid_run_goes_on_and_names_the_robot() {
     let dir = scratch("kill");
-    let scenario = shortened(1, 6.0, &dir);
+    // Long enough (2400 steps, seconds of wall time) that the kill lands mid-run.
+    let scenario = shortened(1, 60.0, &dir);
     let out = dir.join("out");
     let (mut world, mut err, agents) = start_world(&[
         "run",
@@ -233,10 +234,20 @@ fn killing_an_agent_mid_run_goes_on_and_names_the_robot() {
     let failures = v["failures"].as_array().expect("failures in the summary");
     assert!(!failures.is_empty(), "{summary}");
     assert_eq!(failures[0]["robot"], 3, "{summary}");
-    assert!(
-        failures[0]["step"].as_u64().expect("a step") > 0,
-        "{summary}"
-    );
+    let step = failures[0]["step"].as_u64().expect("a step");
+    assert!(step > 0 && step < 2400, "{summary}");
+    // The others keep formation: their last tracking errors are centimetres.
+    let csv = std::fs::read_to_string(out.join("robots.csv")).expect("robots.csv");
+    let last: Vec<Vec<&str>> = csv
+        .lines()
+        .filter(|l| l.starts_with("2400,"))
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(last.len(), 4);
+    for row in last.iter().filter(|r| r[2] != "3") {
+        let (ex, ey): (f64, f64) = (row[20].parse().expect("e_x"), row[21].parse().expect("e_y"));
+        assert!(ex.hypot(ey) < 0.2, "robot {} ends {ex}, {ey} m off", row[2]);
+    }
     for (pid, cmd) in &agents {
         assert!(!alive(*pid), "agent {pid} ({cmd}) outlived the run");
     }
@@ -245,7 +256,7 @@ fn killing_an_agent_mid_run_goes_on_and_names_the_robot() {
 #[test]
 fn ctrl_c_stops_every_agent_and_exits_130() {
     let dir = scratch("sigint");
-    let scenario = shortened(1, 12.0, &dir);
+    let scenario = shortened(1, 60.0, &dir);
     let (mut world, _err, agents) = start_world(&[
         "run",
         scenario.to_str().expect("utf-8"),

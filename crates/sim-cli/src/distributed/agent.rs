@@ -188,8 +188,26 @@ pub fn run_agent(a: &AgentArgs) -> Result<(), AgentFailure> {
         solve_time_us: 0.0,
         fallback: false,
     };
+    let mut unreachable_since: Option<Instant> = None;
     loop {
-        match next(&rx, Duration::from_secs(3600))? {
+        let message = next(&rx, Duration::from_millis(250))?;
+        if message.is_none() {
+            // A client is not told of a peer's tokens when its link to that peer breaks (it
+            // waits to reconnect), so also watch the link: two seconds with no world is gone.
+            let info = session.info();
+            let linked = info.peers_zid().wait().next().is_some()
+                || info.routers_zid().wait().next().is_some();
+            match (linked, unreachable_since) {
+                (true, _) => unreachable_since = None,
+                (false, None) => unreachable_since = Some(Instant::now()),
+                (false, Some(t)) if t.elapsed() > Duration::from_secs(2) => {
+                    return Err(AgentFailure::WorldGone);
+                }
+                (false, Some(_)) => {}
+            }
+            continue;
+        }
+        match message {
             Some(ToAgent::Announce { state }) => {
                 let message = match &mut agent {
                     Some(agent) => agent.announce(&scenario, &state),
