@@ -127,19 +127,22 @@ pub fn run_agent(a: &AgentArgs) -> Result<(), AgentFailure> {
     let hello = FromAgent::Hello {
         robot: a.robot,
         protocol: PROTOCOL,
-        whom,
+        whom: whom.clone(),
     };
     let deadline = Instant::now() + timeout;
     let (controller, seed, preset, hash) = loop {
         send(&hello)?;
         match next(&rx, Duration::from_millis(300))? {
             Some(ToAgent::Welcome {
+                whom: to,
                 controller,
                 seed,
                 preset,
                 scenario_hash,
-            }) => break (controller, seed, preset, scenario_hash),
-            Some(ToAgent::Reject { reason }) => return Err(input(reason)),
+            }) if to == whom => break (controller, seed, preset, scenario_hash),
+            Some(ToAgent::Reject { whom: to, reason }) if to == whom => {
+                return Err(input(reason));
+            }
             Some(ToAgent::Stop) => return Ok(()),
             _ if Instant::now() >= deadline => {
                 return Err(input(format!(
@@ -232,7 +235,10 @@ pub fn run_agent(a: &AgentArgs) -> Result<(), AgentFailure> {
             Some(ToAgent::Stop) => return Ok(()),
             // A repeated Welcome answers a repeated Hello; a Reject now is for a duplicate.
             Some(ToAgent::Welcome { .. }) | None => {}
-            Some(ToAgent::Reject { reason }) => return Err(input(reason)),
+            Some(ToAgent::Reject { whom: to, reason }) if to == whom => {
+                return Err(input(reason));
+            }
+            Some(ToAgent::Reject { .. }) => {}
         }
     }
 }

@@ -66,6 +66,9 @@ pub enum ToAgent {
     /// The answer to [`FromAgent::Hello`]: how to run, and the hash of the scenario the world
     /// runs (after `preset`), which the agent's own must equal.
     Welcome {
+        /// The agent it is for (`whom` of its `Hello`): another agent of the same robot, which
+        /// hears it too, ignores it.
+        whom: String,
         /// The controller of every robot.
         controller: ControllerKind,
         /// The run's seed.
@@ -77,6 +80,8 @@ pub enum ToAgent {
     },
     /// The world will not run with this agent; the reason is for its user.
     Reject {
+        /// The agent it is for (`whom` of its `Hello`).
+        whom: String,
         /// Why.
         reason: String,
     },

@@ -235,7 +235,8 @@ impl ZenohFleet {
     /// Waits for every robot's `Ready`, answering `Hello`s on the way.
     fn handshake(&mut self, scenario: &Scenario, opts: &WorldOptions) -> Result<(), StartError> {
         let hash = scenario_hash(scenario);
-        let welcome = ToAgent::Welcome {
+        let welcome = |whom: String| ToAgent::Welcome {
+            whom,
             controller: opts.controller,
             seed: opts.seed,
             preset: opts.preset,
@@ -278,8 +279,10 @@ impl ZenohFleet {
             };
             let robot = message.robot();
             let Some(&i) = self.index.get(&robot) else {
-                let reason = format!("robot {robot} is not in the world's scenario");
-                let _ = self.put_to(robot, &ToAgent::Reject { reason });
+                if let FromAgent::Hello { whom, .. } = message {
+                    let reason = format!("robot {robot} is not in the world's scenario");
+                    let _ = self.put_to(robot, &ToAgent::Reject { whom, reason });
+                }
                 continue;
             };
             match message {
@@ -289,25 +292,24 @@ impl ZenohFleet {
                             "robot {robot}'s agent ({whom}) speaks protocol {protocol}, the \
                              world {PROTOCOL}: run the same mwmr-sim version on both sides"
                         );
-                        let _ = self.put(
-                            i,
-                            &ToAgent::Reject {
-                                reason: reason.clone(),
-                            },
-                        );
+                        let reject = ToAgent::Reject {
+                            whom,
+                            reason: reason.clone(),
+                        };
+                        let _ = self.put(i, &reject);
                         return Err(fail(reason));
                     }
                     match &join[i] {
-                        Join::Waiting => join[i] = Join::Welcomed(whom),
+                        Join::Waiting => join[i] = Join::Welcomed(whom.clone()),
                         Join::Welcomed(w) if *w == whom => {}
                         _ => {
                             let reason =
                                 format!("robot {robot} already has an agent; {whom} is a second");
-                            let _ = self.put(i, &ToAgent::Reject { reason });
+                            let _ = self.put(i, &ToAgent::Reject { whom, reason });
                             continue;
                         }
                     }
-                    self.put(i, &welcome).map_err(fail)?;
+                    self.put(i, &welcome(whom)).map_err(fail)?;
                 }
                 FromAgent::Ready { scenario_hash, .. } => {
                     if scenario_hash != hash {
