@@ -158,7 +158,7 @@ impl FromAgent {
 /// ## Errors
 /// Never for these types in practice (serde_json fails only on maps with non-string keys); a
 /// non-finite number is written as `null` and fails at [`decode`].
-pub fn encode<T: Serialize>(message: &T) -> Result<Vec<u8>, String> {
+pub fn encode<T: Serialize + ?Sized>(message: &T) -> Result<Vec<u8>, String> {
     serde_json::to_vec(message).map_err(|e| format!("encoding a message: {e}"))
 }
 
