@@ -54,27 +54,12 @@ impl AgentMessage {
     /// and past its end the pose goes on at the rate of its last two states (wheel speeds held),
     /// rather than stopping where the plan ends. `None` if the message has no states.
     pub fn state_at(&self, now: u64, s: usize) -> Option<[f64; 7]> {
-        let n = self.states.len();
-        let last = *self.states.last()?;
-        let i = (now.saturating_sub(self.step) as usize).saturating_add(s);
-        if i < n {
-            return Some(self.states[i]);
-        }
-        if n == 1 {
-            return Some(last);
-        }
-        let prev = self.states[n - 2];
-        let k = (i - (n - 1)) as f64;
-        let mut x = last;
-        for a in 0..3 {
-            x[a] += k * (last[a] - prev[a]);
-        }
-        Some(x)
+        read_at(&self.states, self.index(now, s), false)
     }
 
     /// As [`state_at`](Self::state_at), but held at the last state past the end.
     pub fn state_held_at(&self, now: u64, s: usize) -> Option<[f64; 7]> {
-        let i = (now.saturating_sub(self.step) as usize).saturating_add(s);
+        let i = self.index(now, s);
         self.states
             .get(i.min(self.states.len().checked_sub(1)?))
             .copied()
@@ -101,22 +86,12 @@ impl AgentMessage {
     /// trajectories (an older message is shifted by its age); past its end the last two samples
     /// are extrapolated at a constant rate. `None` if the message carries no estimate.
     pub fn reference_at(&self, now: u64, s: usize) -> Option<[f64; 3]> {
-        let n = self.reference.len();
-        let b = *self.reference.last()?;
-        let i = (now.saturating_sub(self.step) as usize).saturating_add(s);
-        if i < n {
-            return Some(self.reference[i]);
-        }
-        if n == 1 {
-            return Some(b);
-        }
-        let a = self.reference[n - 2];
-        let m = (i - (n - 1)) as f64;
-        Some([
-            b[0] + m * (b[0] - a[0]),
-            b[1] + m * (b[1] - a[1]),
-            b[2] + m * wrap_angle(b[2] - a[2]),
-        ])
+        read_at(&self.reference, self.index(now, s), true)
+    }
+
+    /// The index of absolute step `now + s` in this message's series.
+    fn index(&self, now: u64, s: usize) -> usize {
+        (now.saturating_sub(self.step) as usize).saturating_add(s)
     }
 
     /// The sender's assumed position `p̂_j(k + s | k)` (m), if `s` is within the horizon.
@@ -137,6 +112,31 @@ pub fn best_reference(inbox: &[AgentMessage]) -> Option<&AgentMessage> {
         .iter()
         .filter(|m| !m.reference.is_empty())
         .min_by_key(|m| m.hops)
+}
+
+/// `rows[i]`, or past the end the pose `(x, y, θ)` (the first three components) carried on at
+/// the rate of the last two rows, the rest held; θ's rate wrapped when `wrap_heading`.
+fn read_at<const N: usize>(rows: &[[f64; N]], i: usize, wrap_heading: bool) -> Option<[f64; N]> {
+    let n = rows.len();
+    let last = *rows.last()?;
+    if i < n {
+        return Some(rows[i]);
+    }
+    if n == 1 {
+        return Some(last);
+    }
+    let prev = rows[n - 2];
+    let k = (i - (n - 1)) as f64;
+    let mut x = last;
+    for a in 0..3.min(N) {
+        let d = last[a] - prev[a];
+        x[a] += k * if a == 2 && wrap_heading {
+            wrap_angle(d)
+        } else {
+            d
+        };
+    }
+    Some(x)
 }
 
 #[cfg(test)]
