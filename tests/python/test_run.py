@@ -60,6 +60,23 @@ def test_runs_are_reproducible_and_seeds_matter() -> None:
     assert not np.array_equal(a.poses, c.poses)
 
 
+def test_thread_count_changes_nothing_and_bad_counts_raise() -> None:
+    s = short(EXAMPLES[1])
+    one, two = mwmr.run(s, threads=1), mwmr.run(s, threads=2)
+    np.testing.assert_array_equal(one.poses, two.poses)
+    np.testing.assert_array_equal(one.torques, two.torques)
+    assert without_timing(one.summary) == without_timing(two.summary)
+    table = mwmr.compare(s, controllers="pid", seeds=1, threads=1)
+    assert table["runs"][0]["controller"] == "pid"
+    for bad in (0, 5000):
+        with pytest.raises(ValueError, match="threads"):
+            mwmr.run(s, threads=bad)
+    with pytest.raises(OverflowError, match="threads"):
+        mwmr.run(s, threads=-1)
+    with pytest.raises(TypeError, match="threads"):
+        mwmr.run(s, threads="2")  # type: ignore[arg-type]
+
+
 @pytest.mark.parametrize("path", EXAMPLES, ids=lambda p: p.stem)
 def test_arrays_have_the_documented_shapes(path: Path) -> None:
     s = short(path)

@@ -22,7 +22,7 @@ use serde::{Deserialize, Serialize};
 pub type RobotId = u32;
 
 /// One robot's broadcast for step `step`.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct AgentMessage {
     /// The sender's id.
     pub sender: RobotId,
@@ -42,6 +42,47 @@ pub struct AgentMessage {
     /// Hops from the leader of `reference` (0: the leader's own samples).
     #[serde(default)]
     pub hops: u32,
+}
+
+impl Clone for AgentMessage {
+    fn clone(&self) -> Self {
+        Self {
+            sender: self.sender,
+            step: self.step,
+            offset: self.offset,
+            controls: self.controls.clone(),
+            states: self.states.clone(),
+            reference: self.reference.clone(),
+            hops: self.hops,
+        }
+    }
+
+    /// Reuses this message's buffers: filling an inbox every step then allocates nothing.
+    fn clone_from(&mut self, source: &Self) {
+        self.sender = source.sender;
+        self.step = source.step;
+        self.offset = source.offset;
+        self.controls.clone_from(&source.controls);
+        self.states.clone_from(&source.states);
+        self.reference.clone_from(&source.reference);
+        self.hops = source.hops;
+    }
+}
+
+/// Makes `inbox` a copy of `messages`, in order, reusing the buffers of the messages it held.
+pub fn refill_inbox<'a>(
+    inbox: &mut Vec<AgentMessage>,
+    messages: impl IntoIterator<Item = &'a AgentMessage>,
+) {
+    let mut n = 0;
+    for m in messages {
+        match inbox.get_mut(n) {
+            Some(slot) => slot.clone_from(m),
+            None => inbox.push(m.clone()),
+        }
+        n += 1;
+    }
+    inbox.truncate(n);
 }
 
 impl AgentMessage {
@@ -150,6 +191,21 @@ mod tests {
                 .map(|i| [i as f64, 0.5 * i as f64, 0.1, 1.0, 2.0, 3.0, 4.0])
                 .collect(),
             ..AgentMessage::default()
+        }
+    }
+
+    #[test]
+    fn refilling_an_inbox_copies_every_message_whatever_it_held() {
+        let mut longer = along_x(7);
+        longer.sender = 4;
+        longer.states.push([9.0; 7]);
+        longer.reference = vec![[1.0, 2.0, 3.0]];
+        longer.hops = 2;
+        let source = [along_x(5), longer, AgentMessage::default()];
+        let mut inbox = vec![AgentMessage::default(), along_x(1)];
+        for n in [3, 1, 2, 0] {
+            refill_inbox(&mut inbox, &source[..n]);
+            assert_eq!(inbox, source[..n]);
         }
     }
 

@@ -3,6 +3,7 @@
 use std::str::FromStr;
 
 use mwmr_dmpc::ControllerKind;
+use mwmr_dmpc::sim::with_threads;
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
 use pyo3::types::{PyInt, PyString};
@@ -63,16 +64,18 @@ fn seeds_arg(seeds: &Bound<'_, PyAny>, first: u64) -> PyResult<Vec<u64>> {
 /// iterable of seeds. The dict equals ``mwmr-sim compare --json``: ``controllers`` holds each
 /// controller's mean ± std of the paper's indices beside the paper's value, ``runs`` one flat
 /// record per run (``pandas.DataFrame(table["runs"])``), ``paper`` the paper's table when the
-/// scenario names one. A run that fails is recorded in its row, not raised. The GIL is released;
-/// Ctrl-C stops with ``KeyboardInterrupt``.
+/// scenario names one. A run that fails is recorded in its row, not raised. ``threads`` is the
+/// number of worker threads (default: every core; ``ValueError`` outside ``1..=1024``), which
+/// never changes the results. The GIL is released; Ctrl-C stops with ``KeyboardInterrupt``.
 #[pyfunction]
-#[pyo3(signature = (scenario, controllers = None, seeds = None, *, progress = None))]
+#[pyo3(signature = (scenario, controllers = None, seeds = None, *, progress = None, threads = None))]
 pub(crate) fn compare<'py>(
     py: Python<'py>,
     scenario: &Bound<'py, PyAny>,
     controllers: Option<&Bound<'py, PyAny>>,
     seeds: Option<&Bound<'py, PyAny>>,
     progress: Option<&Bound<'py, PyAny>>,
+    threads: Option<usize>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let scenario = scenario_arg(py, scenario)?;
     let kinds = match controllers {
@@ -84,13 +87,15 @@ pub(crate) fn compare<'py>(
         _ => (0..5).map(|k| scenario.seed.wrapping_add(k)).collect(),
     };
     let comparison = detached(py, progress, |on_step| {
-        mwmr_dmpc::sim::compare::compare_with_progress(
-            &scenario,
-            &kinds,
-            &seeds,
-            &mut |_, _| true,
-            on_step,
-        )
+        with_threads(threads, || {
+            mwmr_dmpc::sim::compare::compare_with_progress(
+                &scenario,
+                &kinds,
+                &seeds,
+                &mut |_, _| true,
+                on_step,
+            )
+        })?
     })?;
     let json = serde_json::to_value(&comparison)
         .map_err(|e| Kind::Mwmr.err(format!("cannot write the comparison: {e}")))?;

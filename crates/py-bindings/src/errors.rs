@@ -129,11 +129,12 @@ pub(crate) fn pso_err(e: &PsoError) -> PyErr {
 /// Errors of a run. Everything but an interruption or a divergence comes from the scenario's
 /// content (a setting, the robot parameters or the PSO options it holds), so it is a
 /// `ScenarioError`; an interrupted run is the `KeyboardInterrupt` that stopped it, a diverged one
-/// an `MwmrError`.
+/// an `MwmrError`, a bad `threads` a `ValueError`.
 pub(crate) fn sim_err(e: &SimError) -> PyErr {
     match e {
         SimError::Interrupted => PyKeyboardInterrupt::new_err(e.to_string()),
         SimError::Diverged { .. } => Kind::Mwmr.err(e.to_string()),
+        SimError::Threads(_) => pyo3::exceptions::PyValueError::new_err(e.to_string()),
         _ => Kind::Scenario.err(e.to_string()),
     }
 }

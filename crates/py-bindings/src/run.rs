@@ -7,6 +7,7 @@ use std::str::FromStr;
 
 use mwmr_dmpc::sim::animation::{Animation, AnimationOptions};
 use mwmr_dmpc::sim::run::RunRecord;
+use mwmr_dmpc::sim::with_threads;
 use mwmr_dmpc::{ControllerKind, Scenario, SimError};
 use pyo3::exceptions::PyTypeError;
 use pyo3::prelude::*;
@@ -108,7 +109,7 @@ fn progress_arg(
 pub(crate) fn detached<T: Send>(
     py: Python<'_>,
     progress: Option<&Bound<'_, PyAny>>,
-    work: impl FnOnce(&mut dyn FnMut(usize, usize) -> bool) -> Result<T, SimError> + Send,
+    work: impl FnOnce(&mut (dyn FnMut(usize, usize) -> bool + Send)) -> Result<T, SimError> + Send,
 ) -> PyResult<T> {
     let (progress, ours) = match progress_arg(progress, "steps")? {
         Some((p, ours)) => (Some(p), ours),
@@ -126,7 +127,7 @@ pub(crate) fn detached<T: Send>(
 fn detached_with<T: Send>(
     py: Python<'_>,
     progress: Option<&Py<PyAny>>,
-    work: impl FnOnce(&mut dyn FnMut(usize, usize) -> bool) -> Result<T, SimError> + Send,
+    work: impl FnOnce(&mut (dyn FnMut(usize, usize) -> bool + Send)) -> Result<T, SimError> + Send,
 ) -> PyResult<T> {
     let mut stopped: Option<PyErr> = None;
     let outcome = py.detach(|| {
@@ -365,19 +366,22 @@ pub(crate) fn record_to_run(
 /// controller and seed (all but the timing fields ``solve_time_us`` and ``wall_time_s``).
 /// ``progress=True`` shows a progress bar (tqdm's when tqdm is installed, which also draws in
 /// notebooks; else a line on stderr); a callable ``progress(done, total)`` is called every 50
-/// steps instead. Neither changes the results. The GIL is released during the run;
-/// Ctrl-C stops it with ``KeyboardInterrupt``.
+/// steps instead. Neither changes the results, nor does ``threads``, the number of worker
+/// threads (default: every core). The GIL is released during the run; Ctrl-C stops it with
+/// ``KeyboardInterrupt``.
 ///
 /// Raises :class:`ScenarioError` for a scenario or controller that cannot be run or a seed
-/// outside ``0..=2**64 - 1``, and ``TypeError`` for arguments of the wrong type.
+/// outside ``0..=2**64 - 1``, ``ValueError`` for ``threads`` outside ``1..=1024``, and
+/// ``TypeError`` for arguments of the wrong type.
 #[pyfunction]
-#[pyo3(signature = (scenario, controller = None, seed = None, *, progress = None))]
+#[pyo3(signature = (scenario, controller = None, seed = None, *, progress = None, threads = None))]
 pub(crate) fn run(
     py: Python<'_>,
     scenario: &Bound<'_, PyAny>,
     controller: Option<&str>,
     seed: Option<&Bound<'_, PyAny>>,
     progress: Option<&Bound<'_, PyAny>>,
+    threads: Option<usize>,
 ) -> PyResult<PyRun> {
     let scenario = scenario_arg(py, scenario)?;
     let kind = controller_arg(controller, &scenario)?;
@@ -386,7 +390,9 @@ pub(crate) fn run(
         None => scenario.seed,
     };
     let record = detached(py, progress, |on_step| {
-        mwmr_dmpc::sim::run::run(&scenario, kind, seed, on_step)
+        with_threads(threads, || {
+            mwmr_dmpc::sim::run::run(&scenario, kind, seed, on_step)
+        })?
     })?;
     record_to_run(py, record, scenario)
 }

@@ -122,8 +122,9 @@ fn parse_line(text: &str) -> Option<Figures> {
     })
 }
 
-/// Runs the benchmark; `Err` is a message for the user.
-pub fn bench_scale(a: &BenchScaleArgs) -> Result<(), String> {
+/// Runs the benchmark, each size in a child process with the same `--threads`; `Err` is a
+/// message for the user.
+pub fn bench_scale(a: &BenchScaleArgs, threads: Option<usize>) -> Result<(), String> {
     if !(a.duration.is_finite() && a.duration > 0.0) {
         return Err(format!(
             "--duration: a positive number of seconds, found {}",
@@ -160,6 +161,7 @@ pub fn bench_scale(a: &BenchScaleArgs) -> Result<(), String> {
                     &spacing.to_string(),
                 ])
                 .args(["--duration", &a.duration.to_string()])
+                .args(threads.map(|n| format!("--threads={n}")))
                 .output()
                 .map_err(|e| format!("cannot run {}: {e}", exe.display()))?;
             let text = String::from_utf8_lossy(&out.stdout);

@@ -17,6 +17,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use mwmr_dmpc::sim::compare::{Comparison, MeanStd, compare_with_progress};
 use mwmr_dmpc::sim::metrics::Summary;
 use mwmr_dmpc::sim::run::{RunRecord, run};
+use mwmr_dmpc::sim::with_threads;
 use mwmr_dmpc::{ControllerKind, Preset, Scenario, SimError};
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -36,6 +37,10 @@ static INTERRUPTED: AtomicBool = AtomicBool::new(false);
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Worker threads (default: every core, or RAYON_NUM_THREADS); results are bit-identical
+    /// whatever the count.
+    #[arg(long, global = true)]
+    threads: Option<usize>,
 }
 
 #[derive(Debug, Subcommand)]
@@ -140,6 +145,23 @@ impl From<SimError> for Failure {
     }
 }
 
+/// Runs one subcommand (inside the worker pool of `--threads`).
+fn dispatch(command: Command, threads: Option<usize>) -> Result<(), Failure> {
+    match command {
+        Command::Run(a) => cmd_run(&a),
+        Command::Compare(a) => cmd_compare(&a),
+        Command::Validate { scenario } => cmd_validate(&scenario),
+        Command::Generate(a) => cmd_generate(&a),
+        Command::BenchScale(a) => bench_scale::bench_scale(&a, threads).map_err(Failure::Input),
+        #[cfg(feature = "zenoh")]
+        Command::Agent(a) => cmd_agent(&a),
+        #[cfg(feature = "zenoh")]
+        Command::BenchZenoh(a) => {
+            distributed::bench::bench_zenoh(&a, &INTERRUPTED).map_err(Failure::Input)
+        }
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     // A second Ctrl-C while a run is stopping quits at once; nothing is half-written because
@@ -149,19 +171,10 @@ fn main() -> ExitCode {
             std::process::exit(130);
         }
     });
-    let result = match cli.command {
-        Command::Run(a) => cmd_run(&a),
-        Command::Compare(a) => cmd_compare(&a),
-        Command::Validate { scenario } => cmd_validate(&scenario),
-        Command::Generate(a) => cmd_generate(&a),
-        Command::BenchScale(a) => bench_scale::bench_scale(&a).map_err(Failure::Input),
-        #[cfg(feature = "zenoh")]
-        Command::Agent(a) => cmd_agent(&a),
-        #[cfg(feature = "zenoh")]
-        Command::BenchZenoh(a) => {
-            distributed::bench::bench_zenoh(&a, &INTERRUPTED).map_err(Failure::Input)
-        }
-    };
+    let threads = cli.threads;
+    let result = with_threads(threads, move || dispatch(cli.command, threads))
+        .map_err(|e| Failure::Input(e.to_string()))
+        .and_then(|r| r);
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(Failure::Input(m)) => {

@@ -363,3 +363,52 @@ fn generate_rejects_impossible_geometry_naming_the_option() {
         assert!(out.stdout.is_empty(), "nothing written on error");
     }
 }
+
+/// The summary without the fields that time the run.
+fn untimed(stdout: &[u8]) -> serde_json::Value {
+    let mut v: serde_json::Value = serde_json::from_slice(stdout).expect("one JSON object");
+    let o = v.as_object_mut().expect("an object");
+    o.remove("solve_time_us");
+    o.remove("wall_time_s");
+    v
+}
+
+#[test]
+fn threads_change_nothing_but_the_time_and_bad_counts_exit_2() {
+    let dir = scratch("threads");
+    std::fs::create_dir_all(&dir).expect("scratch dir");
+    let file = dir.join("grid.toml");
+    let file_s = file.to_str().expect("utf-8 path");
+    let made = run(&[
+        "generate",
+        "--robots",
+        "9",
+        "--offset",
+        "0.2",
+        "--duration",
+        "0.5",
+        "--out",
+        file_s,
+    ]);
+    assert!(made.status.success(), "{}", text(&made.stderr));
+    let summaries: Vec<serde_json::Value> = ["1", "2", "3"]
+        .iter()
+        .map(|n| {
+            let out = run(&["--threads", n, "run", file_s, "--json", "-q"]);
+            assert!(out.status.success(), "{}", text(&out.stderr));
+            untimed(&out.stdout)
+        })
+        .collect();
+    assert_eq!(summaries[0], summaries[1]);
+    assert_eq!(summaries[0], summaries[2]);
+    assert_eq!(summaries[0]["robots"], 9);
+    for bad in ["0", "100000"] {
+        let out = run(&["run", file_s, "--threads", bad, "-q"]);
+        assert_eq!(out.status.code(), Some(2), "{bad}");
+        assert!(
+            text(&out.stderr).contains("threads"),
+            "{}",
+            text(&out.stderr)
+        );
+    }
+}

@@ -23,6 +23,9 @@ pub enum SimError {
     /// not answer is not an error: its step is counted unanswered).
     #[error("transport: {0}")]
     Transport(String),
+    /// A worker-thread count out of its domain, or a pool the system refused.
+    #[error("{0}")]
+    Threads(String),
     /// A robot's true state stopped being finite: the run stops rather than report NaN.
     #[error(
         "robot {robot}'s state is not finite after step {step} (t = {time} s): the run diverged; \

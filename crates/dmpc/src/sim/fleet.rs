@@ -11,7 +11,7 @@
 use crate::agent::Agent;
 use crate::compensator::DriveCommand;
 use crate::controller::{Controller, Observation, SolveStatus};
-use crate::messages::{AgentMessage, RobotId};
+use crate::messages::{AgentMessage, RobotId, refill_inbox};
 use crate::obstacle::Obstacle;
 use crate::settings::ControllerKind;
 use crate::sim::error::SimError;
@@ -202,8 +202,7 @@ impl RobotAgent {
         self.last_step = Some(input.step);
         let mut inbox = input.inbox;
         if self.reanchor && inbox.iter().any(|m| m.is_stale(input.step)) {
-            self.reanchored.clear();
-            self.reanchored.extend_from_slice(input.inbox);
+            refill_inbox(&mut self.reanchored, input.inbox);
             for m in &mut self.reanchored {
                 if let Some(s) = input.sensed.iter().find(|s| s.id == m.sender)
                     && m.is_stale(input.step)

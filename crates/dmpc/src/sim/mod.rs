@@ -15,6 +15,7 @@ pub mod network;
 pub mod paper;
 pub mod run;
 pub mod scenario;
+pub mod threads;
 
 pub use error::SimError;
 pub use faults::{FailureEvent, FailureKind, FailureSpec, SensingSettings};
@@ -23,3 +24,4 @@ pub use metrics::{ConsensusStats, ControlStats, Rms, Summary, TimingStats};
 pub use network::{MessageStats, NetworkSettings};
 pub use run::{RunRecord, build_controller, run, run_fleet, run_with};
 pub use scenario::{Preset, RobotSpec, Scenario, ScenarioError};
+pub use threads::with_threads;

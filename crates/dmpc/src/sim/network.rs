@@ -11,7 +11,7 @@
 //! Every draw is seeded by `(run seed, step, sender, receiver)`, so a run is bit-identical for
 //! any thread count; with faults off the radio is the paper's and results are unchanged.
 
-use crate::messages::AgentMessage;
+use crate::messages::{AgentMessage, refill_inbox};
 use crate::seed::{network_draw, splitmix64};
 use crate::settings::DmpcSettings;
 use serde::{Deserialize, Serialize};
@@ -144,12 +144,11 @@ impl Network {
                 .held
                 .retain(|(_, m)| now.saturating_sub(m.step) <= timeout);
             receiver.held.sort_by_key(|(j, _)| *j);
-            inbox.clear();
             for (_, m) in &receiver.held {
                 self.stats.max_age_steps =
                     self.stats.max_age_steps.max(now.saturating_sub(m.step) + 1);
-                inbox.push(m.clone());
             }
+            refill_inbox(inbox, receiver.held.iter().map(|(_, m)| m));
         }
     }
 }

@@ -23,7 +23,7 @@ use crate::controllers::pid::PidController;
 use crate::controllers::pso::PsoDmpc;
 use crate::controllers::sqp::SqpController;
 use crate::error::DmpcError;
-use crate::messages::{AgentMessage, RobotId};
+use crate::messages::{AgentMessage, RobotId, refill_inbox};
 use crate::neighbours::NeighbourGrid;
 use crate::seed::plant_seed;
 use crate::settings::ControllerKind;
@@ -538,11 +538,11 @@ fn deliver(robots: &mut [Robot], adjacency: &[Vec<usize>]) -> u64 {
     let mut n = 0;
     for i in 0..robots.len() {
         let mut inbox = std::mem::take(&mut robots[i].inbox);
-        inbox.clear();
-        inbox.extend(
+        refill_inbox(
+            &mut inbox,
             adjacency[i]
                 .iter()
-                .filter_map(|&j| robots[j].outbox.clone()),
+                .filter_map(|&j| robots[j].outbox.as_ref()),
         );
         n += inbox.len() as u64;
         robots[i].inbox = inbox;

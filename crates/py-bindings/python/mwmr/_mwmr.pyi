@@ -198,6 +198,7 @@ def run(
     seed: int | None = None,
     *,
     progress: _Progress | None = None,
+    threads: int | None = None,
 ) -> Run: ...
 def _check_seed(value: int, name: str) -> int: ...
 def compare(
@@ -206,6 +207,7 @@ def compare(
     seeds: int | Iterable[int] | None = None,
     *,
     progress: _Progress | None = None,
+    threads: int | None = None,
 ) -> dict[str, Any]: ...
 def pso_minimize(
     fun: Callable[[_Array], Any],
