@@ -226,6 +226,12 @@ fn non_finite_and_non_positive_numbers() {
     assert_eq!(e.field(), Some("obstacles[0].radius"));
     let e = err(&format!("{MINIMAL}\n[dmpc]\nhorizon = 0\n"));
     assert_eq!(e.field(), Some("dmpc.horizon"));
+    // A finite but absurd value is named and shown short, not as 309 digits.
+    let e = err(&MINIMAL.replace("position = [1.0, 0.0]", "position = [1.0, -1e308]"));
+    assert_eq!(e.field(), Some("robots[1].position[1]"));
+    assert!(e.message.ends_with("found -1e308"), "{}", e.message);
+    let e = err(&MINIMAL.replace("position = [1.0, 0.0]", "position = [1.0, 2e6]"));
+    assert!(e.message.ends_with("found 2000000"), "{}", e.message);
 }
 
 #[test]

@@ -504,7 +504,7 @@ pub(crate) fn finite(field: &str, v: f64) -> Result<(), ScenarioError> {
     } else {
         Err(ScenarioError::at_field(
             field,
-            format!("a finite number, found {v}"),
+            format!("a finite number, found {}", shown(v)),
         ))
     }
 }
@@ -518,6 +518,16 @@ pub(crate) const MAX_SPEED: f64 = 100.0;
 /// Largest heading or angle (rad) of an initial state, a reference or an obstacle.
 pub(crate) const MAX_ANGLE: f64 = 1e6;
 
+/// `v` as a message shows it: in scientific notation when very large or small (`-1e308`, not
+/// 309 digits).
+fn shown(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() || (1e-4..1e7).contains(&v.abs()) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
 /// `v` finite with `|v| ≤ limit`.
 pub(crate) fn within(field: &str, v: f64, limit: f64) -> Result<(), ScenarioError> {
     if v.is_finite() && v.abs() <= limit {
@@ -525,7 +535,7 @@ pub(crate) fn within(field: &str, v: f64, limit: f64) -> Result<(), ScenarioErro
     } else {
         Err(ScenarioError::at_field(
             field,
-            format!("a finite number within ±{limit:e}, found {v}"),
+            format!("a finite number within ±{limit:e}, found {}", shown(v)),
         ))
     }
 }
@@ -545,7 +555,7 @@ fn positive_within(field: &str, v: f64, limit: f64) -> Result<(), ScenarioError>
     } else {
         Err(ScenarioError::at_field(
             field,
-            format!("a finite number in (0, {limit:e}], found {v}"),
+            format!("a finite number in (0, {limit:e}], found {}", shown(v)),
         ))
     }
 }
@@ -556,7 +566,7 @@ pub(crate) fn positive(field: &str, v: f64) -> Result<(), ScenarioError> {
     } else {
         Err(ScenarioError::at_field(
             field,
-            format!("a finite number > 0, found {v}"),
+            format!("a finite number > 0, found {}", shown(v)),
         ))
     }
 }
@@ -567,7 +577,7 @@ pub(crate) fn non_negative(field: &str, v: f64) -> Result<(), ScenarioError> {
     } else {
         Err(ScenarioError::at_field(
             field,
-            format!("a finite number >= 0, found {v}"),
+            format!("a finite number >= 0, found {}", shown(v)),
         ))
     }
 }
