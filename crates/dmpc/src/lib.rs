@@ -42,7 +42,7 @@ pub use obstacle::Obstacle;
 pub use problem::Problem;
 pub use reference::{PathSegment, Reference};
 pub use settings::{
-    CompensatorRate, CompensatorSettings, ControllerKind, DmpcSettings, NeighbourHeading,
+    CompensatorRate, CompensatorSettings, ControllerKind, DmpcSettings, NeighbourHeading, PidPlan,
     PidSettings, PsoBasis, SqpSettings,
 };
 pub use sim::{

@@ -7,7 +7,7 @@ mod common;
 
 use common::{lone_leader_observation, model};
 use mwmr_dmpc::{Controller, DmpcSettings, Plan, Reference};
-use mwmr_dmpc::{PidController, PidSettings};
+use mwmr_dmpc::{PidController, PidPlan, PidSettings};
 use mwmr_model::{Integrator, Pose, RobotParams, State};
 
 /// Closed loop towards the fixed pose `target` for `steps` steps; returns the poses and the
@@ -133,4 +133,82 @@ fn rejects_bad_settings() {
         ..PidSettings::default()
     };
     assert!(PidController::new(1, model(), &DmpcSettings::default(), &bad).is_err());
+}
+
+/// A lone robot on a line at 1 m/s along x for 10 s: the distance behind the reference at the end.
+fn lag_on_a_line(settings: &PidSettings) -> f64 {
+    let m = model();
+    let mut pid = PidController::new(1, m.clone(), &DmpcSettings::default(), settings)
+        .expect("valid settings");
+    let reference = Reference::Line {
+        start: [0.0, 0.0],
+        velocity: [1.0, 0.0],
+        heading: 0.0,
+    };
+    let mut state = State::default();
+    let mut plan = Plan::default();
+    let steps = 400;
+    for k in 0..steps {
+        pid.solve(
+            &lone_leader_observation(k as u64, &state, &reference, &[]),
+            &mut plan,
+        );
+        state = m.predict(&state, &plan.controls[0], Integrator::SemiImplicitEuler);
+    }
+    let t = steps as f64 * RobotParams::default().sample_time;
+    t - state.pose.x
+}
+
+#[test]
+fn feedforward_removes_the_proportional_lag_behind_a_moving_reference() {
+    // Without feed-forward the P term needs an error v / K_p to the desired pose one step
+    // ahead (x_r(t + t_s)) to command v, so the robot trails x_r(t) by v / K_p − v t_s; the
+    // tiny K_i (0.1 /s²) has barely begun to remove it after 10 s.
+    let plain = PidSettings {
+        feedforward: false,
+        ..PidSettings::default()
+    };
+    let ts = RobotParams::default().sample_time;
+    let lag = lag_on_a_line(&plain);
+    assert!((lag - (1.0 / plain.kp - ts)).abs() < 5e-3, "lag {lag} m");
+    let lag = lag_on_a_line(&PidSettings::default());
+    assert!(lag.abs() < 1e-6, "lag with feed-forward {lag} m");
+}
+
+#[test]
+fn the_plan_holds_the_velocity_command_not_the_first_torque() {
+    let m = model();
+    let target = [5.0, 0.0, 0.0];
+    let reference = Reference::Line {
+        start: [target[0], target[1]],
+        velocity: [0.0, 0.0],
+        heading: 0.0,
+    };
+    let state = State::default();
+    let speed_at_end = |plan: PidPlan| {
+        let settings = PidSettings {
+            plan,
+            ..PidSettings::default()
+        };
+        let mut pid = PidController::new(1, m.clone(), &DmpcSettings::default(), &settings)
+            .expect("valid settings");
+        let mut out = Plan::default();
+        pid.solve(
+            &lone_leader_observation(0, &state, &reference, &[]),
+            &mut out,
+        );
+        let last = out.states.last().expect("a plan");
+        let v = m.body_velocity(&last.wheel_speeds);
+        (v.x, out.states.len())
+    };
+    // From rest, 5 m away: the command is the 2 m/s limit. Held through the wheel loop the
+    // plan cruises near it; the first (accelerating) torque held keeps accelerating past it.
+    let (velocity, n) = speed_at_end(PidPlan::Velocity);
+    assert_eq!(n, 8);
+    assert!(
+        (velocity - 2.0).abs() < 0.2,
+        "velocity plan ends at {velocity} m/s"
+    );
+    let (torque, _) = speed_at_end(PidPlan::Torque);
+    assert!(torque > 2.5, "torque plan ends at {torque} m/s");
 }

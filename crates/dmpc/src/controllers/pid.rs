@@ -36,7 +36,7 @@ use crate::controller::{Controller, Observation, Plan, SolveStats, SolveStatus};
 use crate::error::DmpcError;
 use crate::messages::RobotId;
 use crate::problem::Problem;
-use crate::settings::{DmpcSettings, PidSettings};
+use crate::settings::{DmpcSettings, PidPlan, PidSettings};
 use mwmr_model::nalgebra::{Vector2, Vector3};
 use mwmr_model::wrap_angle;
 use mwmr_model::{RobotModel, State, Torque, WheelSpeeds, rotation};
@@ -143,6 +143,19 @@ impl PidController {
         v
     }
 
+    /// The desired velocity at `k+1` (world frame, heading rate wrapped) from the desired
+    /// states (31) of the current problem; zero with a one-step horizon.
+    fn desired_velocity(&self, ts: f64) -> Vector3<f64> {
+        match self.problem.desired() {
+            [a, b, ..] => Vector3::new(
+                (b.x - a.x) / ts,
+                (b.y - a.y) / ts,
+                wrap_angle(b.z - a.z) / ts,
+            ),
+            _ => Vector3::zeros(),
+        }
+    }
+
     /// The torque `u = M_n (q̇_cmd − q̇)/τ_w + H_n R_w² q̇ + f R_w sgn(q̇_cmd)` (unsaturated).
     fn wheel_loop(&self, q_dot: &WheelSpeeds, q_cmd: &WheelSpeeds) -> Torque {
         let p = self.model.params();
@@ -174,10 +187,17 @@ impl Controller for PidController {
         self.problem.update(obs);
         let x = *obs.state;
         let desired = self.problem.desired()[0];
+        // With feed-forward the feed-forward term covers the step's travel, so the error is
+        // taken to where the robot should be now, x^d(k+1) − v_ff t_s.
+        let feedforward = if s.feedforward {
+            self.desired_velocity(ts)
+        } else {
+            Vector3::zeros()
+        };
         let e = Vector3::new(
-            desired.x - x.pose.x,
-            desired.y - x.pose.y,
-            wrap_angle(desired.z - x.pose.z),
+            desired.x - feedforward.x * ts - x.pose.x,
+            desired.y - feedforward.y * ts - x.pose.y,
+            wrap_angle(desired.z - feedforward.z * ts - x.pose.z),
         );
 
         let consecutive = self
@@ -201,7 +221,7 @@ impl Controller for PidController {
         self.previous_error = e;
         self.previous_step = Some(obs.step);
 
-        let mut v = e * s.kp + self.integral * s.ki + self.derivative * s.kd;
+        let mut v = feedforward + e * s.kp + self.integral * s.ki + self.derivative * s.kd;
         // Command limits: a clamped command counts as saturation for the anti-windup.
         let speed = v.xy().norm();
         let mut clamped = false;
@@ -233,12 +253,29 @@ impl Controller for PidController {
 
         let n = self.problem.horizon();
         plan.controls.clear();
-        plan.controls.resize(n, u);
         plan.states.clear();
         plan.states.push(x);
         let mut state: State = x;
-        for _ in 0..n {
-            state = self.model.predict(&state, &u, self.problem.integrator());
+        for step in 0..n {
+            let torque = match s.plan {
+                PidPlan::Torque => u,
+                // The velocity command held: the wheel loop's torque from each predicted state.
+                PidPlan::Velocity if step > 0 => {
+                    let t = self
+                        .model
+                        .saturate(&self.wheel_loop(&state.wheel_speeds, &q_cmd));
+                    if t.iter().all(|c| c.is_finite()) {
+                        t
+                    } else {
+                        Torque::zeros()
+                    }
+                }
+                PidPlan::Velocity => u,
+            };
+            plan.controls.push(torque);
+            state = self
+                .model
+                .predict(&state, &torque, self.problem.integrator());
             plan.states.push(state);
         }
         SolveStats {

@@ -8,7 +8,7 @@ mod pid;
 mod pso;
 mod sqp;
 
-pub use pid::PidSettings;
+pub use pid::{PidPlan, PidSettings};
 pub use pso::PsoBasis;
 pub use sqp::SqpSettings;
 

@@ -30,16 +30,36 @@ pub struct PidSettings {
     /// Time constant `τ_w` of the wheel-speed loop (s). Default 0.025 (one sampling period:
     /// dead-beat on the nominal model).
     pub wheel_time_constant: f64,
-    /// Obstacle repulsion gain `η_o` (m³/s). Default 0.5.
+    /// Obstacle repulsion gain `η_o` (m³/s). Default 0.2.
     pub obstacle_gain: f64,
-    /// Obstacle influence distance `ρ₀` from the obstacle's surface (m). Default 0.8
-    /// (`R_obs` = 0.3 m plus half a metre).
+    /// Obstacle influence distance `ρ₀` from the obstacle's surface (m). Default 0.5
+    /// (`R_obs` = 0.3 m plus 0.2 m; wider fields stall robots behind obstacles, see
+    /// `docs/paper-map.md`, §4 Baselines).
     pub obstacle_influence: f64,
     /// Neighbour repulsion gain `η_n` (m³/s). Default 0.5.
     pub neighbour_gain: f64,
     /// Neighbour influence distance `ρ₀`, centre to centre (m). Default 0.7 (about 1.5 `R_coll`,
     /// below the 1 m side of the paper's formations so that a formation at rest feels nothing).
     pub neighbour_influence: f64,
+    /// Feed the desired velocity `(x^d(k+2) − x^d(k+1))/t_s` of (31) forward, before the
+    /// PID terms and the command limits. Default true: without it `K_p = 15` trails a formation
+    /// moving at √2 m/s by `v/K_p ≈ 9 cm`. The paper's PID (`preset = "paper"`) has none.
+    pub feedforward: bool,
+    /// What the PID's plan (the assumed trajectory its neighbours read) holds over the horizon:
+    /// `velocity` (default) holds the velocity command through the wheel loop, `torque` the
+    /// first torque (which keeps accelerating past the command).
+    pub plan: PidPlan,
+}
+
+/// What a PID plan holds over the horizon ([`PidSettings::plan`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PidPlan {
+    /// The velocity command, through the wheel loop at every step.
+    #[default]
+    Velocity,
+    /// The first step's torque.
+    Torque,
 }
 
 impl Default for PidSettings {
@@ -54,10 +74,12 @@ impl Default for PidSettings {
             max_speed: 2.0,
             max_turn_rate: std::f64::consts::PI,
             wheel_time_constant: 0.025,
-            obstacle_gain: 0.5,
-            obstacle_influence: 0.8,
+            obstacle_gain: 0.2,
+            obstacle_influence: 0.5,
             neighbour_gain: 0.5,
             neighbour_influence: 0.7,
+            feedforward: true,
+            plan: PidPlan::Velocity,
         }
     }
 }

@@ -53,6 +53,7 @@ impl Preset {
                 scenario.compensator.k1 = [-1e3; 3];
                 scenario.compensator.k2 = [-1.0; 4];
                 scenario.sqp.multi_start = false;
+                scenario.pid.feedforward = false;
             }
         }
         scenario.preset = Some(self);
