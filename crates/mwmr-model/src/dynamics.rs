@@ -148,6 +148,26 @@ impl RobotModel {
     pub fn wheel_speeds_for_body_velocity(&self, body: &Vector3<f64>) -> WheelSpeeds {
         self.jacobian * body
     }
+    /// The torque that takes the wheels from `q_dot` to `target` in time `tau` on the nominal
+    /// model, unsaturated: `M (q̇* − q̇)/τ + H R_w² q̇ + f R_w sgn(q̇*)` (inertia, viscous and
+    /// friction terms of (13)). The wheel loop of the PID and of PSO-DMPC's feedback seed.
+    pub fn torque_towards(&self, q_dot: &WheelSpeeds, target: &WheelSpeeds, tau: f64) -> Torque {
+        let r = self.params.wheel_radius;
+        let viscous = self.viscous_matrix() * (r * r);
+        let sign = target.map(|w| {
+            if w > 0.0 {
+                1.0
+            } else if w < 0.0 {
+                -1.0
+            } else {
+                0.0
+            }
+        });
+        self.mass_matrix() * (target - q_dot) / tau
+            + viscous * q_dot
+            + sign * (self.friction_force() * r)
+    }
+
     /// Wheel speeds `q̇ = J T(θ)ᵀ ẋ` for a world velocity (eqs (1) and (3)).
     pub fn wheel_speeds_for_world_velocity(&self, theta: f64, world: &Vector3<f64>) -> WheelSpeeds {
         self.jacobian * rotate(-theta, world)

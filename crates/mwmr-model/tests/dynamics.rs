@@ -280,3 +280,25 @@ proptest! {
         prop_assert!((a.wheel_speeds - b.wheel_speeds).amax() < 1e-9);
     }
 }
+
+#[test]
+fn torque_towards_reaches_its_target_speeds_in_one_explicit_step() {
+    // On the nominal model, explicit Euler over τ = t_s is q̇⁺ = q̇ + t_s M⁻¹(u − H R² q̇ − f R sgn q̇):
+    // with wheels turning the way of their targets the torque is dead-beat.
+    let m = model();
+    let h = m.params().sample_time;
+    let q = Vector4::new(3.0, 2.0, 4.0, 1.0);
+    let target = Vector4::new(3.5, 1.5, 4.2, 0.8);
+    let u = m.torque_towards(&q, &target, h);
+    let state = State {
+        pose: Vector3::zeros(),
+        wheel_speeds: q,
+    };
+    let next = m.predict(&state, &u, Integrator::ExplicitEuler);
+    assert_abs_diff_eq!(next.wheel_speeds, target, epsilon = 1e-9);
+    // Holding a speed needs exactly the viscous and friction torques.
+    let hold = m.torque_towards(&q, &q, h);
+    let r = m.params().wheel_radius;
+    let expected = m.viscous_matrix() * q * (r * r) + Vector4::repeat(m.friction_force() * r);
+    assert_abs_diff_eq!(hold, expected, epsilon = 1e-9);
+}

@@ -158,21 +158,8 @@ impl PidController {
 
     /// The torque `u = M_n (q̇_cmd − q̇)/τ_w + H_n R_w² q̇ + f R_w sgn(q̇_cmd)` (unsaturated).
     fn wheel_loop(&self, q_dot: &WheelSpeeds, q_cmd: &WheelSpeeds) -> Torque {
-        let p = self.model.params();
-        let r = p.wheel_radius;
-        let viscous = self.model.viscous_matrix() * q_dot * (r * r);
-        let friction = q_cmd.map(|w| {
-            if w > 0.0 {
-                1.0
-            } else if w < 0.0 {
-                -1.0
-            } else {
-                0.0
-            }
-        }) * (self.model.friction_force() * r);
-        self.model.mass_matrix() * (q_cmd - q_dot) / self.settings.wheel_time_constant
-            + viscous
-            + friction
+        self.model
+            .torque_towards(q_dot, q_cmd, self.settings.wheel_time_constant)
     }
 }
 

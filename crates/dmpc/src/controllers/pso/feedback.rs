@@ -28,8 +28,6 @@ impl FeedbackLaw {
         let h = p.sample_time;
         let n = problem.horizon();
         let desired = problem.desired();
-        let viscous = model.viscous_matrix() * (p.wheel_radius * p.wheel_radius);
-        let friction = model.friction_force() * p.wheel_radius;
         let t = self.time.max(h);
         let mut x = *problem.initial_state();
         for s in 0..n {
@@ -51,18 +49,7 @@ impl FeedbackLaw {
                 slide_along_obstacles(problem, &x.pose.xy(), self.slide, t, &mut v);
             }
             let q_star = model.jacobian() * (rotation(x.pose.z).transpose() * v);
-            let q = x.wheel_speeds;
-            let sign = q_star.map(|w| {
-                if w > 0.0 {
-                    1.0
-                } else if w < 0.0 {
-                    -1.0
-                } else {
-                    0.0
-                }
-            });
-            let torque = model.mass_matrix() * (q_star - q) / h + viscous * q + sign * friction;
-            let torque = model.saturate(&torque);
+            let torque = model.saturate(&model.torque_towards(&x.wheel_speeds, &q_star, h));
             u[4 * s..4 * s + 4].copy_from_slice(torque.as_slice());
             x = model.predict_saturated(&x, &torque, problem.integrator());
         }
