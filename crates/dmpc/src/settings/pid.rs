@@ -30,10 +30,10 @@ pub struct PidSettings {
     /// Time constant `τ_w` of the wheel-speed loop (s). Default 0.025 (one sampling period:
     /// dead-beat on the nominal model).
     pub wheel_time_constant: f64,
-    /// Obstacle repulsion gain `η_o` (m³/s). Default 0.2.
+    /// Obstacle repulsion gain `η_o` (m³/s). Default 0.3.
     pub obstacle_gain: f64,
-    /// Obstacle influence distance `ρ₀` from the obstacle's surface (m). Default 0.5
-    /// (`R_obs` = 0.3 m plus 0.2 m; wider fields stall robots behind obstacles, see
+    /// Obstacle influence distance `ρ₀` from the obstacle's surface (m). Default 0.6
+    /// (`R_obs` = 0.3 m plus 0.3 m; wider fields stall robots behind obstacles, see
     /// `docs/paper-map.md`, §4 Baselines).
     pub obstacle_influence: f64,
     /// Neighbour repulsion gain `η_n` (m³/s). Default 0.5.
@@ -74,8 +74,8 @@ impl Default for PidSettings {
             max_speed: 2.0,
             max_turn_rate: std::f64::consts::PI,
             wheel_time_constant: 0.025,
-            obstacle_gain: 0.2,
-            obstacle_influence: 0.5,
+            obstacle_gain: 0.3,
+            obstacle_influence: 0.6,
             neighbour_gain: 0.5,
             neighbour_influence: 0.7,
             feedforward: true,
