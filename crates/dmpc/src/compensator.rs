@@ -17,6 +17,9 @@
 //! - **`q̇*` is the full desired wheel speed**: the plan's interpolated wheel speeds plus the
 //!   outer loop's correction `J ẋ*_b`; with `x = x*` and `q̇ = q̇_plan` the correction is zero
 //!   and `u_a = u*(k|k)`.
+//! - **Null mode**: the plan's wheel speeds enter `q̇*` projected onto the range of `J`, so the
+//!   inner loop damps wheels spinning against one another, which no cost term sees
+//!   ([`CompensatorSettings::damp_null_mode`]).
 //! - **Rotation**: (39) maps a world-frame pose error to a body-frame velocity, so the error is
 //!   rotated by `T(θ)ᵀ` (θ measured) before `K₁` (identical to the paper for `K₁ = κ I`).
 //! - **Rate** ([`CompensatorRate`]): `Substep` (default) evaluates (39)–(42) at every plant
@@ -31,7 +34,7 @@ use crate::error::DmpcError;
 use crate::settings::{CompensatorRate, CompensatorSettings};
 use mwmr_model::wrap_angle;
 use mwmr_model::{RobotModel, State, Torque, WheelSpeeds, rotation};
-use nalgebra::{Vector3, Vector4};
+use nalgebra::{Matrix4, Vector3, Vector4};
 use serde::{Deserialize, Serialize};
 
 /// A step's setpoint for the robot's on-board drive loop: what the DMPC hands the compensator
@@ -64,6 +67,8 @@ pub struct Compensator {
     rate: CompensatorRate,
     k1: Vector3<f64>,
     k2: Vector4<f64>,
+    /// `J J⁺` when the null mode is damped ([`CompensatorSettings::damp_null_mode`]), else `I`.
+    plan_projection: Matrix4<f64>,
     feedforward: Torque,
     start: State,
     target: State,
@@ -90,12 +95,18 @@ impl Compensator {
                 expected: "four finite numbers",
             });
         }
+        let plan_projection = if settings.damp_null_mode {
+            model.jacobian() * model.jacobian_pinv()
+        } else {
+            Matrix4::identity()
+        };
         Ok(Self {
             model,
             enabled: settings.enabled,
             rate: settings.rate,
             k1: Vector3::from(settings.k1),
             k2: Vector4::from(settings.k2),
+            plan_projection,
             feedforward: Torque::zeros(),
             start: State::default(),
             target: State::default(),
@@ -165,7 +176,8 @@ impl Compensator {
         );
         let body_error = rotation(state.pose.z).transpose() * e;
         let body_velocity = self.k1.component_mul(&body_error);
-        let q_star: WheelSpeeds = wheels_star.wheel_speeds + self.model.jacobian() * body_velocity;
+        let q_star: WheelSpeeds =
+            self.plan_projection * wheels_star.wheel_speeds + self.model.jacobian() * body_velocity;
         self.k2.component_mul(&(state.wheel_speeds - q_star))
     }
 }
@@ -193,12 +205,32 @@ mod tests {
 
     #[test]
     fn on_the_plan_the_correction_is_zero() {
+        let m = model();
+        let c = Compensator::new(m.clone(), &CompensatorSettings::default()).expect("valid");
+        let body = m.wheel_speeds_for_body_velocity(&Vector3::new(0.3, -0.2, 0.5));
+        let s = State::new(Pose::new(1.0, 2.0, 0.3), body);
+        assert_relative_eq!(c.correction(&s, &s, &s), Torque::zeros(), epsilon = 1e-12);
+        // Following the plan's wheel speeds whole, any on-plan state is left alone.
+        let follow = CompensatorSettings {
+            damp_null_mode: false,
+            ..CompensatorSettings::default()
+        };
+        let c = Compensator::new(m, &follow).expect("valid");
+        let s = State::new(s.pose, WheelSpeeds::new(1.0, 2.0, 3.0, 4.0));
+        assert_relative_eq!(c.correction(&s, &s, &s), Torque::zeros(), epsilon = 1e-12);
+    }
+
+    #[test]
+    fn the_null_mode_is_damped_even_when_the_plan_carries_it() {
+        // [1, 2, 3, 4] = [2, 3, 2, 3] (a body velocity) − [1, 1, −1, −1] (the null mode, which
+        // moves nothing): the inner loop K₂ = −0.3 pushes the null part back to zero.
         let c = Compensator::new(model(), &CompensatorSettings::default()).expect("valid");
         let s = State::new(
             Pose::new(1.0, 2.0, 0.3),
             WheelSpeeds::new(1.0, 2.0, 3.0, 4.0),
         );
-        assert_relative_eq!(c.correction(&s, &s, &s), Torque::zeros(), epsilon = 1e-12);
+        let u = c.correction(&s, &s, &s);
+        assert_relative_eq!(u, Torque::new(0.3, 0.3, -0.3, -0.3), epsilon = 1e-12);
     }
 
     #[test]

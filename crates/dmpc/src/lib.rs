@@ -46,6 +46,6 @@ pub use settings::{
     PidSettings, PsoBasis, SqpSettings,
 };
 pub use sim::{
-    ConsensusStats, FailureKind, FailureSpec, Preset, Rms, RobotSpec, RunRecord, Scenario,
-    ScenarioError, SimError, Summary, TimingStats, build_controller, run, run_with,
+    ConsensusStats, DMPC_PARTICLES, FailureKind, FailureSpec, Preset, Rms, RobotSpec, RunRecord,
+    Scenario, ScenarioError, SimError, Summary, TimingStats, build_controller, run, run_with,
 };

@@ -83,9 +83,9 @@ fn example1_is_tables_2_and_3() {
             radius: 1.0
         }
     );
-    // Defaults are the paper's (§4).
+    // Defaults are the paper's (§4), but for the swarm's size.
     assert_eq!(s.dmpc.horizon, 7);
-    assert_eq!(s.pso.particles, 50);
+    assert_eq!(s.pso.particles, mwmr_dmpc::DMPC_PARTICLES);
     assert_eq!(s.pso.iterations, 5);
     assert_relative_eq!(s.dmpc.detection_range, 5.0);
     assert_relative_eq!(s.robot.sample_time, 0.025);
@@ -168,10 +168,27 @@ fn example3_patterns_and_path_clear_the_obstacles() {
 fn minimal_scenario_takes_the_papers_defaults() {
     let s = Scenario::from_toml_str(MINIMAL, "m.toml").expect("valid");
     assert_eq!(s.dmpc, mwmr_dmpc::DmpcSettings::default());
-    assert_eq!(s.pso, mwmr_pso::PsoOptions::default());
+    let swarm = mwmr_pso::PsoOptions {
+        particles: 20,
+        ..mwmr_pso::PsoOptions::default()
+    };
+    assert_eq!(s.pso, swarm);
     assert_eq!(s.robot, mwmr_model::RobotParams::default());
     assert_relative_eq!(s.robots[1].velocity[0], 0.0);
     assert_eq!(s.paper_table, None);
+}
+
+#[test]
+fn a_partial_pso_table_keeps_the_scenarios_swarm_size_and_the_paper_preset_has_50() {
+    let partial = format!("{MINIMAL}\n[pso]\niterations = 9\n");
+    let s = Scenario::from_toml_str(&partial, "p.toml").expect("valid");
+    assert_eq!((s.pso.particles, s.pso.iterations), (20, 9));
+    let paper = format!("preset = \"paper\"\n{partial}");
+    let s = Scenario::from_toml_str(&paper, "p.toml").expect("valid");
+    assert_eq!((s.pso.particles, s.pso.iterations), (50, 9));
+    let named = format!("{MINIMAL}\n[pso]\nparticles = 7\n");
+    let s = Scenario::from_toml_str(&named, "p.toml").expect("valid");
+    assert_eq!((s.pso.particles, s.pso.iterations), (7, 5));
 }
 
 #[test]

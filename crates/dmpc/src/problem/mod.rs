@@ -75,12 +75,15 @@ pub struct CostBreakdown {
     pub obstacle: f64,
     /// The extra terminal penalty (29).
     pub terminal: f64,
+    /// PSO-DMPC's torque-rate term `w_Δ ‖u(k|k) − u(k−1|k−1)‖²` on the command's change from
+    /// the previous step's ([`DmpcSettings::pso_rate_weight`]; 0 in SQP-DMPC).
+    pub rate: f64,
 }
 
 impl CostBreakdown {
     /// The total cost (26).
     pub fn total(&self) -> f64 {
-        self.tracking + self.control + self.collision + self.obstacle + self.terminal
+        self.tracking + self.control + self.collision + self.obstacle + self.terminal + self.rate
     }
 }
 
@@ -103,6 +106,10 @@ pub struct Problem {
     relay_gain: f64,
     /// Huber width of the penalties' kink (0: the paper's `K δ`).
     smoothing: f64,
+    /// Weight `w_Δ` of the torque-rate term (0: the paper's cost).
+    rate_weight: f64,
+    /// `u(k−1|k−1)`: the command of the previous step, the rate term's anchor.
+    previous_torque: Torque,
     /// Whether this solve's desired states carry the reference (the leader's own, or relayed).
     anchored: bool,
     x0: State,
@@ -201,6 +208,8 @@ impl Problem {
             neighbour_heading: settings.neighbour_heading,
             relay_gain: settings.reference_relay_gain,
             smoothing: 0.0,
+            rate_weight: 0.0,
+            previous_torque: Torque::zeros(),
             anchored: false,
             x0: State::default(),
             desired: vec![Pose::zeros(); n],
@@ -255,6 +264,13 @@ impl Problem {
     /// [`DmpcSettings::pso_penalty_smoothing`]; `0`, a new problem's value, is the paper's.
     pub fn set_penalty_smoothing(&mut self, width: f64) {
         self.smoothing = width.max(0.0);
+    }
+
+    /// Adds the torque-rate term of weight `weight` ([`DmpcSettings::pso_rate_weight`]) anchored
+    /// at the previous step's command `previous`; `0`, a new problem's value, is the paper's cost.
+    pub fn set_rate_term(&mut self, weight: f64, previous: Torque) {
+        self.rate_weight = weight.max(0.0);
+        self.previous_torque = previous;
     }
 
     /// Number of neighbours heard this step.
@@ -435,6 +451,9 @@ impl Problem {
         let mut x = self.x0;
         for s in 0..n {
             let torque = torque_of(s);
+            if s == 0 && self.rate_weight > 0.0 {
+                c.rate = self.rate_weight * (torque - self.previous_torque).norm_squared();
+            }
             x = self.model.predict_saturated(&x, &torque, self.integrator);
             let e = self.pose_error(&x.pose, s);
             let tracking = e.dot(&q.component_mul(&e));

@@ -139,6 +139,10 @@ pub struct DmpcSettings {
     /// PSO-DMPC only: after the swarm, try three points between the warm start and its best
     /// and keep the lowest (default true; docs/paper-map.md, "PSO search space").
     pub pso_line_search: bool,
+    /// PSO-DMPC only: weight `w_Δ` ((N·m)⁻²) of a term `w_Δ ‖u(k|k) − u(k−1|k−1)‖²` in the
+    /// swarm's cost, which damps the swarm's step-to-step noise in the command; `0`: the
+    /// paper's cost; default 200 (docs/paper-map.md, "PSO search space").
+    pub pso_rate_weight: f64,
     /// A neighbour whose freshest message is older than this many steps is no longer a
     /// formation neighbour (only with network faults; docs/scenarios.md, `[network]`). Default 10.
     pub message_timeout_steps: u32,
@@ -187,6 +191,7 @@ impl Default for DmpcSettings {
             pso_feedback_slide: 0.2,
             pso_penalty_smoothing: 0.05,
             pso_line_search: true,
+            pso_rate_weight: 200.0,
             message_timeout_steps: 10,
             reanchor_stale_plans: true,
         }
@@ -219,6 +224,11 @@ pub struct CompensatorSettings {
     pub k2: [f64; 4],
     /// Where it runs.
     pub rate: CompensatorRate,
+    /// The inner loop's desired wheel speed keeps only the plan's body velocity, `J J⁺ q̇_plan`,
+    /// so it damps the null mode `[1, 1, −1, −1]` (wheels spinning against one another, which
+    /// moves nothing) as the paper's `q̇* = J ẋ*_b` (40) does; `false` follows the plan's null
+    /// mode, which nothing then holds (docs/paper-map.md, §3.3). Default true.
+    pub damp_null_mode: bool,
 }
 
 impl Default for CompensatorSettings {
@@ -228,6 +238,7 @@ impl Default for CompensatorSettings {
             k1: [-20.0; 3],
             k2: [-0.3; 4],
             rate: CompensatorRate::default(),
+            damp_null_mode: true,
         }
     }
 }

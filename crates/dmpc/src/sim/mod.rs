@@ -23,5 +23,5 @@ pub use fleet::{AgentInput, AgentReply, Fleet, MemoryFleet, RobotAgent, SensedRo
 pub use metrics::{ConsensusStats, ControlStats, Rms, Summary, TimingStats};
 pub use network::{MessageStats, NetworkSettings};
 pub use run::{RunRecord, build_controller, run, run_fleet, run_with};
-pub use scenario::{Preset, RobotSpec, Scenario, ScenarioError};
+pub use scenario::{DMPC_PARTICLES, Preset, RobotSpec, Scenario, ScenarioError};
 pub use threads::with_threads;

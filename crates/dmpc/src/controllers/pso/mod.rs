@@ -3,9 +3,10 @@
 //! Each solve:
 //! 1. [`Problem::update`] sets the desired states (31) from the messages (and the reference for
 //!    the leader);
-//! 2. the swarm searches the torque box (28) for the minimum of the cost (26), with the paper's
-//!    50 particles × 5 iterations, in the coordinates of [`DmpcSettings::pso_basis`] and
-//!    [`DmpcSettings::pso_blocks`] (the paper: the `4·N_p` wheel torques);
+//! 2. the swarm searches the torque box (28) for the minimum of the cost (26), with 20
+//!    particles × 5 iterations (the paper: 50 × 5), in the coordinates of
+//!    [`DmpcSettings::pso_basis`] and [`DmpcSettings::pso_blocks`] (the paper: the `4·N_p`
+//!    wheel torques), plus the rate term of [`DmpcSettings::pso_rate_weight`];
 //! 3. the plan is the best position (saturated) and its rollout through the prediction model
 //!    (27), so `Plan::states[s] = x*(k+s|k)`.
 //!
@@ -32,7 +33,7 @@ use crate::seed::pso_solve_seed;
 use crate::settings::DmpcSettings;
 use basis::Basis;
 use feedback::FeedbackLaw;
-use mwmr_model::{RobotModel, State};
+use mwmr_model::{RobotModel, State, Torque};
 use mwmr_pso::{Pso, PsoOptions};
 
 mod basis;
@@ -61,6 +62,8 @@ pub struct PsoDmpc {
     bounds: (f64, f64),
     /// Try points between the warm start and the swarm's best ([`DmpcSettings::pso_line_search`]).
     line_search: bool,
+    /// [`DmpcSettings::pso_rate_weight`].
+    rate_weight: f64,
 }
 
 impl PsoDmpc {
@@ -85,7 +88,7 @@ impl PsoDmpc {
     /// let stats = c.solve(&obs, &mut plan);
     /// assert_eq!(plan.controls.len(), 7);
     /// assert_eq!(plan.states.len(), 8);
-    /// assert_eq!(stats.evaluations, 250);
+    /// assert_eq!(stats.evaluations, 250); // PsoOptions::default(): the paper's 50 × 5
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn new(
@@ -122,6 +125,12 @@ impl PsoDmpc {
             band.is_finite() && band >= 0.0,
             "a finite, non-negative band in metres",
         )?;
+        let rate = dmpc.pso_rate_weight;
+        check(
+            "dmpc.pso_rate_weight",
+            rate.is_finite() && rate >= 0.0,
+            "a finite, non-negative weight",
+        )?;
         problem.set_penalty_smoothing(w);
         let dim = problem.dim();
         let basis = Basis::new(dmpc);
@@ -146,6 +155,7 @@ impl PsoDmpc {
             scratch: vec![0.0; dim],
             bounds: (lo, hi),
             line_search: dmpc.pso_line_search,
+            rate_weight: rate,
         })
     }
 
@@ -172,6 +182,14 @@ impl Controller for PsoDmpc {
 
     fn solve(&mut self, obs: &Observation<'_>, plan: &mut Plan) -> SolveStats {
         self.problem.update(obs);
+        if self.rate_weight > 0.0 && self.has_previous {
+            let u = &self.previous;
+            let last = self
+                .problem
+                .model()
+                .saturate(&Torque::new(u[0], u[1], u[2], u[3]));
+            self.problem.set_rate_term(self.rate_weight, last);
+        }
         let seed = pso_solve_seed(self.seed, self.id, obs.step);
         let use_warm = self.warm_start && self.has_previous;
         if self.has_previous {

@@ -113,7 +113,10 @@ impl Default for Scenario {
             reference: None,
             obstacles: Vec::new(),
             dmpc: DmpcSettings::default(),
-            pso: PsoOptions::default(),
+            pso: PsoOptions {
+                particles: DMPC_PARTICLES,
+                ..PsoOptions::default()
+            },
             sqp: SqpSettings::default(),
             pid: PidSettings::default(),
             compensator: CompensatorSettings::default(),
@@ -124,6 +127,10 @@ impl Default for Scenario {
         }
     }
 }
+
+/// PSO-DMPC's swarm size where a scenario names none: 20 particles, where the paper (and
+/// [`PsoOptions::default`]) has 50 (docs/paper-map.md, "Swarm size").
+pub const DMPC_PARTICLES: usize = 20;
 
 /// Largest number of sampling steps a scenario may ask for (`duration / t_s`); beyond it the
 /// recorded time series would not fit in memory.
@@ -219,16 +226,23 @@ impl Scenario {
         }
     }
 
-    /// A scenario that names a preset, re-read with the preset's values under the file's keys.
+    /// A scenario that names a preset or a `[pso]` table, re-read with the defaults of
+    /// [`Scenario::default`] (and the preset's values) under the file's keys: a table's missing
+    /// keys take the scenario's defaults, not those of the table's own type.
     fn with_preset_base(scenario: Scenario, text: &str) -> Result<Scenario, ScenarioError> {
-        let Some(preset) = scenario.preset else {
-            return Ok(scenario);
+        let field = if scenario.preset.is_some() {
+            "preset"
+        } else {
+            "pso"
         };
         let fail = |e: &dyn std::fmt::Display| {
-            ScenarioError::at_field("preset", format!("cannot apply the preset: {e}"))
+            ScenarioError::at_field(field, format!("cannot apply the defaults: {e}"))
         };
         let file: toml::Value = toml::from_str(text).map_err(|e| fail(&e))?;
-        let tree = preset.base_for(file).map_err(|e| fail(&e))?;
+        if scenario.preset.is_none() && file.get("pso").is_none() {
+            return Ok(scenario);
+        }
+        let tree = preset::defaults_under(scenario.preset, file).map_err(|e| fail(&e))?;
         tree.try_into().map_err(|e| fail(&e))
     }
 

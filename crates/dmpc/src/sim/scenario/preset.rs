@@ -48,6 +48,8 @@ impl Preset {
                 d.pso_feedback_seed = false;
                 d.pso_penalty_smoothing = 0.0;
                 d.pso_line_search = false;
+                d.pso_rate_weight = 0.0;
+                scenario.pso.particles = 50;
                 scenario.pso.gbest_update = GbestUpdate::Sequential;
                 scenario.pso.parallel = false;
                 scenario.compensator.k1 = [-1e3; 3];
@@ -74,15 +76,21 @@ impl Preset {
         differences("", &a, &b, &mut out);
         out
     }
+}
 
-    /// `file` (a scenario's TOML tree) laid over the preset's values: the file's keys win.
-    pub(super) fn base_for(self, file: Value) -> Result<Value, toml::ser::Error> {
-        let mut base = Scenario::default();
-        self.apply(&mut base);
-        let mut tree = Value::try_from(&base)?;
-        overlay(&mut tree, file);
-        Ok(tree)
+/// `file` (a scenario's TOML tree) laid over the default scenario with `preset` applied: the
+/// file's keys win.
+pub(super) fn defaults_under(
+    preset: Option<Preset>,
+    file: Value,
+) -> Result<Value, toml::ser::Error> {
+    let mut base = Scenario::default();
+    if let Some(preset) = preset {
+        preset.apply(&mut base);
     }
+    let mut tree = Value::try_from(&base)?;
+    overlay(&mut tree, file);
+    Ok(tree)
 }
 
 /// Lays `top` over `base`: tables merge key by key, anything else replaces.

@@ -105,6 +105,7 @@ impl Scenario {
         positive("dmpc.pso_feedback_time", d.pso_feedback_time)?;
         non_negative("dmpc.pso_feedback_slide", d.pso_feedback_slide)?;
         non_negative("dmpc.pso_penalty_smoothing", d.pso_penalty_smoothing)?;
+        non_negative("dmpc.pso_rate_weight", d.pso_rate_weight)?;
         non_negative("dmpc.terminal_weight", d.terminal_weight)?;
         positive("dmpc.detection_range", d.detection_range)?;
         if d.detection_range <= d.r_coll + d.safety_margin {
