@@ -55,9 +55,10 @@ def test_to_toml_reads_back_to_an_equal_scenario() -> None:
 
 def test_unnamed_settings_take_the_papers_values() -> None:
     s = mwmr.Scenario.from_toml(MINIMAL)
-    # §4: N_p = 7, M_pop = 50, Nc_max = 5, K_coll = K_obs = 1e7; Table 1: t_s = 0.025 s.
+    # §4: N_p = 7, Nc_max = 5, K_coll = K_obs = 1e7; Table 1: t_s = 0.025 s. M_pop is ours:
+    # 20 where the paper has 50 (the paper preset's).
     assert s.dmpc.horizon == 7
-    assert s.pso.particles == 50
+    assert s.pso.particles == 20
     assert s.pso.iterations == 5
     assert s.dmpc.k_coll == pytest.approx(1e7)
     assert s.robot.sample_time == pytest.approx(0.025)
@@ -66,28 +67,28 @@ def test_unnamed_settings_take_the_papers_values() -> None:
 
 def test_settings_are_set_as_attributes_and_by_path() -> None:
     s = mwmr.Scenario.from_toml(MINIMAL)
-    s.pso.particles = 20
+    s.pso.particles = 30
     s.set("dmpc.horizon", 5)
     s.duration = 2.0
     s.seed = 9
     s.controller = "pid"
     s.name = "renamed"
     s.update({"robots[0].position": [0.1, 0.0], "pso.iterations": 3})
-    assert (s.pso.particles, s.get("dmpc.horizon"), s.pso["iterations"]) == (20, 5, 3)
+    assert (s.pso.particles, s.get("dmpc.horizon"), s.pso["iterations"]) == (30, 5, 3)
     assert (s.duration, s.seed, s.controller, s.name) == (2.0, 9, "pid", "renamed")
     assert s.steps == 80
     assert s.robots[0]["position"] == [0.1, 0.0]
     assert "particles" in dir(s.pso)
-    assert s.pso.to_dict()["particles"] == 20
+    assert s.pso.to_dict()["particles"] == 30
     # the change survives a round trip through TOML
-    assert mwmr.Scenario.from_toml(s.to_toml()).pso.particles == 20
+    assert mwmr.Scenario.from_toml(s.to_toml()).pso.particles == 30
 
 
 def test_copies_are_independent() -> None:
     s = mwmr.Scenario.from_toml(MINIMAL)
     for c in (s.copy(), copy.copy(s), copy.deepcopy(s)):
         c.pso.particles = 7
-        assert s.pso.particles == 50
+        assert s.pso.particles == 20
 
 
 def test_a_rejected_change_names_the_field_and_changes_nothing() -> None:
@@ -96,7 +97,7 @@ def test_a_rejected_change_names_the_field_and_changes_nothing() -> None:
         s.pso.particles = 0
     assert isinstance(info.value, ValueError)
     assert isinstance(info.value, mwmr.MwmrError)
-    assert s.pso.particles == 50
+    assert s.pso.particles == 20
     with pytest.raises(mwmr.ScenarioError, match=r"dmpc\.nonsense"):
         s.dmpc.nonsense = 1
     with pytest.raises(mwmr.ScenarioError, match="duration"):
@@ -183,6 +184,7 @@ def test_the_paper_preset_applies_its_values_and_later_changes_win() -> None:
     assert s.dmpc.reference_relay_gain == 0.0
     assert s.dmpc.neighbour_heading == "trajectory"
     assert s.compensator.k1 == [-1000.0, -1000.0, -1000.0]
+    assert (s.pso.particles, s.dmpc.pso_rate_weight) == (50, 0.0)
     t = mwmr.Scenario.load(EXAMPLES[0])
     t.update({"preset": "paper", "dmpc.leader_gain": 3.0})
     assert t.dmpc.leader_gain == 3.0

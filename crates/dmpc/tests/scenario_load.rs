@@ -260,6 +260,8 @@ fn nested_settings_are_validated_with_their_paths() {
     assert_eq!(e.field(), Some("pso.particles"));
     let e = err(&format!("{MINIMAL}\n[plant]\nsubsteps = 0\n"));
     assert_eq!(e.field(), Some("plant.substeps"));
+    let e = err(&format!("{MINIMAL}\n[dmpc]\npso_rate_weight = -1.0\n"));
+    assert_eq!(e.field(), Some("dmpc.pso_rate_weight"));
 }
 
 #[test]

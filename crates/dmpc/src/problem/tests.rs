@@ -466,3 +466,18 @@ fn heading_spin_neighbour_planned_rotation_is_not_a_target_with_hold() {
         }
     }
 }
+
+#[test]
+fn the_rate_term_is_the_first_commands_squared_change_and_off_by_default() {
+    let mut p = problem();
+    let u: Vec<f64> = (0..p.dim()).map(|i| 0.1 * (i % 5) as f64 - 0.2).collect();
+    let plain = p.breakdown(&u);
+    assert_eq!(plain.rate, 0.0);
+    let previous = Torque::new(1.0, -1.0, 0.5, 0.0);
+    p.set_rate_term(200.0, previous);
+    let with = p.breakdown(&u);
+    let change = Torque::new(u[0], u[1], u[2], u[3]) - previous;
+    assert_relative_eq!(with.rate, 200.0 * change.norm_squared(), epsilon = 1e-12);
+    assert_relative_eq!(with.total(), plain.total() + with.rate, epsilon = 1e-9);
+    assert_relative_eq!(p.cost(&u), with.total(), epsilon = 1e-9);
+}
