@@ -396,3 +396,57 @@ fn bad_endpoints_and_a_port_in_use_exit_2() {
     assert_eq!(out.status.code(), Some(2));
     assert!(text(&out.stderr).contains("--transport zenoh"));
 }
+
+#[test]
+fn a_second_agent_for_a_robot_is_rejected_and_the_run_goes_on_with_the_first() {
+    let scenario = root().join("crates/sim-cli/tests/data/short.toml");
+    let s = scenario.to_str().expect("utf-8");
+    let endpoint = format!("tcp/127.0.0.1:{}", free_port());
+    // Robots 2 and 3 are external: the world keeps the handshake open until robot 3 joins, so
+    // the second agent for robot 2 arrives while it is being handed out.
+    let mut world = bin()
+        .args(["run", s, "--quiet", "--json", "--transport", "zenoh"])
+        .args(["--listen", &endpoint, "--external", "2,3"])
+        .args(["--join-timeout-s", "60"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("spawn world");
+    let agent = |robot: &str| {
+        bin()
+            .args([
+                "agent",
+                "--connect",
+                &endpoint,
+                "--robot",
+                robot,
+                "--scenario",
+                s,
+            ])
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("spawn agent")
+    };
+    std::thread::sleep(Duration::from_millis(500));
+    let mut first = agent("2");
+    std::thread::sleep(Duration::from_millis(1500));
+    let second = agent("2").wait_with_output().expect("second agent ends");
+    assert_eq!(second.status.code(), Some(2), "{}", text(&second.stderr));
+    assert!(
+        text(&second.stderr).contains("already has an agent"),
+        "{}",
+        text(&second.stderr)
+    );
+    let mut third = agent("3");
+    let status = wait_for(&mut world, Duration::from_secs(120));
+    let mut out = String::new();
+    let _ = std::io::Read::read_to_string(&mut world.stdout.take().expect("stdout"), &mut out);
+    assert!(status.success(), "world: {status:?}");
+    let v: serde_json::Value = serde_json::from_str(&out).expect("summary json");
+    assert_eq!(v["robots"], 3, "{out}");
+    assert!(v["failures"].as_array().is_some_and(Vec::is_empty), "{out}");
+    for a in [&mut first, &mut third] {
+        assert!(wait_for(a, Duration::from_secs(30)).success());
+    }
+}

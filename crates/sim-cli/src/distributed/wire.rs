@@ -170,6 +170,14 @@ pub fn decode<'a, T: Deserialize<'a>>(bytes: &'a [u8]) -> Result<T, String> {
     serde_json::from_slice(bytes).map_err(|e| format!("a message that does not decode: {e}"))
 }
 
+/// The robot a message that does not decode comes from, if its JSON names one: a reply with a
+/// non-finite number (written as `null`) still says whose it is.
+pub fn claimed_robot(bytes: &[u8]) -> Option<RobotId> {
+    let v: serde_json::Value = serde_json::from_slice(bytes).ok()?;
+    let robot = v.as_object()?.values().next()?.get("robot")?.as_u64()?;
+    RobotId::try_from(robot).ok()
+}
+
 /// A stable hash of everything in a scenario (64-bit FNV-1a over its JSON form, as 16 hex
 /// digits): the same on every machine and build, unlike `std`'s hasher. Two files that load to
 /// the same scenario, whatever their layout, hash the same.
@@ -252,6 +260,25 @@ mod tests {
         let all: Vec<u64> = v[1409..].iter().map(|x| x.to_bits()).collect();
         let back: Vec<f64> = decode(&encode(&v[1409..]).expect("encodes")).expect("decodes");
         assert_eq!(back.iter().map(|x| x.to_bits()).collect::<Vec<_>>(), all);
+    }
+
+    #[test]
+    fn a_non_finite_number_fails_to_decode_but_names_its_robot() {
+        let reply = FromAgent::Reply {
+            robot: 3,
+            step: 12,
+            reply: AgentReply {
+                command: Default::default(),
+                message: AgentMessage::default(),
+                solve_time_us: f64::NAN,
+                fallback: false,
+            },
+        };
+        let bytes = encode(&reply).expect("encodes");
+        assert!(decode::<FromAgent>(&bytes).is_err());
+        assert_eq!(claimed_robot(&bytes), Some(3));
+        assert_eq!(claimed_robot(b"not json"), None);
+        assert_eq!(claimed_robot(br#"{"Reply": {"step": 1}}"#), None);
     }
 
     #[test]

@@ -13,8 +13,8 @@
 use super::session::{free_loopback_endpoint, open_world};
 use super::spawn::{AgentProcesses, describe};
 use super::wire::{
-    AGENTS_ALIVE, FROM_AGENTS, FromAgent, PROTOCOL, StepInput, ToAgent, WORLD_ALIVE, decode,
-    encode, id_of_key, scenario_hash, to_agent,
+    AGENTS_ALIVE, FROM_AGENTS, FromAgent, PROTOCOL, StepInput, ToAgent, WORLD_ALIVE, claimed_robot,
+    decode, encode, id_of_key, scenario_hash, to_agent,
 };
 use mwmr_dmpc::messages::{AgentMessage, RobotId};
 use mwmr_dmpc::sim::fleet::{AgentInput, AgentReply, Fleet};
@@ -408,7 +408,14 @@ impl ZenohFleet {
                     }
                 }
                 Ok(Event::Message(bytes)) => {
-                    let message = decode::<FromAgent>(&bytes).map_err(transport)?;
+                    let message =
+                        decode::<FromAgent>(&bytes).map_err(|e| match claimed_robot(&bytes) {
+                            Some(r) => transport(format!(
+                                "robot {r}'s agent sent {e} (a non-finite number has no JSON \
+                                 form: did its controller diverge?)"
+                            )),
+                            None => transport(e),
+                        })?;
                     if let Some(&i) = self.index.get(&message.robot())
                         && want[i]
                         && on(i, message)
