@@ -8,7 +8,8 @@
 //! whose name contains one of the parts. Prints one markdown table (means over seeds; the
 //! maxima are over seeds) and, per scenario, the PSO-DMPC targets that fail:
 //! RMS x, y ≤ 1.5 × SQP + 0.02 m; RMS θ ≤ max(2 × SQP, 0.05 rad); |e_θ| ≤ 0.5 rad after 5 s;
-//! no safety violation; mean solve ≤ 100 µs; mean |Δτ| ≤ 2 × SQP; peak wheel speed ≤ 1.5 × SQP.
+//! no safety violation; mean solve ≤ 100 µs; mean |Δτ| ≤ 2 × SQP; peak wheel speed ≤ 1.5 × SQP,
+//! both peaks over the seeds SQP-DMPC ran (a maximum grows with the number of runs).
 
 use mwmr_dmpc::{ControllerKind, Preset, Scenario, run};
 use std::path::{Path, PathBuf};
@@ -67,8 +68,9 @@ fn aggregate(runs: &[Figures]) -> Figures {
     }
 }
 
-/// The PSO-DMPC targets that `pso` misses against `sqp`.
-fn misses(pso: &Figures, sqp: Option<&Figures>) -> Vec<String> {
+/// The PSO-DMPC targets that `pso` misses against `sqp`; `matched_wheel` is PSO-DMPC's peak
+/// wheel speed over SQP-DMPC's seeds.
+fn misses(pso: &Figures, sqp: Option<&Figures>, matched_wheel: f64) -> Vec<String> {
     let mut out = Vec::new();
     if pso.late_heading > 0.5 {
         out.push(format!("|e_θ|>5s {:.2}", pso.late_heading));
@@ -96,8 +98,8 @@ fn misses(pso: &Figures, sqp: Option<&Figures>) -> Vec<String> {
                 pso.torque_change / q.torque_change
             ));
         }
-        if pso.wheel_speed > 1.5 * q.wheel_speed {
-            out.push(format!("wheel {:.2}× SQP", pso.wheel_speed / q.wheel_speed));
+        if matched_wheel > 1.5 * q.wheel_speed {
+            out.push(format!("wheel {:.2}× SQP", matched_wheel / q.wheel_speed));
         }
     }
     out
@@ -202,15 +204,20 @@ fn main() -> ExitCode {
                 }
             }
             eprintln!("{} {kind}: {} runs", scenario.name, runs.len());
-            rows.push((kind, runs.len(), aggregate(&runs)));
+            rows.push((kind, runs.len(), aggregate(&runs), runs));
         }
         let sqp = rows
             .iter()
-            .find(|(k, _, _)| *k == ControllerKind::Sqp)
-            .map(|(_, _, f)| *f);
-        for (kind, n, f) in &rows {
+            .find(|(k, ..)| *k == ControllerKind::Sqp)
+            .map(|(_, n, f, _)| (*f, *n));
+        for (kind, n, f, runs) in &rows {
             let missed = if *kind == ControllerKind::Pso {
-                let m = misses(f, sqp.as_ref());
+                let matched = runs
+                    .iter()
+                    .take(sqp.map_or(runs.len(), |(_, n)| n))
+                    .map(|r| r.wheel_speed)
+                    .fold(0.0, f64::max);
+                let m = misses(f, sqp.as_ref().map(|(f, _)| f), matched);
                 failing += usize::from(!m.is_empty());
                 if m.is_empty() {
                     "none".to_string()
