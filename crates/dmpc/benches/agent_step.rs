@@ -1,4 +1,4 @@
-//! One PSO-DMPC agent-step with the paper's settings: N_p = 7, 50 particles × 5 iterations,
+//! One PSO-DMPC agent-step at a scenario's defaults: N_p = 7, 20 particles × 5 iterations,
 //! three neighbours' messages, two obstacles (Example 1's). Also a 4-robot, 12 s closed-loop run.
 
 #[path = "../tests/common/mod.rs"]
@@ -106,8 +106,8 @@ fn agent_step(c: &mut Criterion) {
 fn bench_agent(c: &mut Criterion, name: &str, view: &LeaderView) {
     let model = common::model();
     let dmpc = DmpcSettings::default();
-    let controller =
-        PsoDmpc::new(1, model.clone(), &dmpc, &mwmr_pso::PsoOptions::default(), 1).expect("valid");
+    let swarm = mwmr_dmpc::Scenario::default().pso;
+    let controller = PsoDmpc::new(1, model.clone(), &dmpc, &swarm, 1).expect("valid");
     let mut agent = Agent::new(
         1,
         true,
