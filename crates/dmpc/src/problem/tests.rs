@@ -472,7 +472,7 @@ fn the_rate_term_is_the_first_commands_squared_change_and_off_by_default() {
     let mut p = problem();
     let u: Vec<f64> = (0..p.dim()).map(|i| 0.1 * (i % 5) as f64 - 0.2).collect();
     let plain = p.breakdown(&u);
-    assert_eq!(plain.rate, 0.0);
+    assert_relative_eq!(plain.rate, 0.0);
     let previous = Torque::new(1.0, -1.0, 0.5, 0.0);
     p.set_rate_term(200.0, previous);
     let with = p.breakdown(&u);
