@@ -208,6 +208,9 @@ def test_an_unknown_controller_is_a_scenario_error() -> None:
 def test_ctrl_c_stops_a_long_run_with_keyboard_interrupt() -> None:
     s = mwmr.Scenario.load(EXAMPLES[0])
     s.duration = 600.0  # far longer than the test: the run must be stopped to end
+    # Python's own Ctrl-C handler, whatever this process inherited (a shell's background job
+    # starts with SIGINT ignored, and Python then installs none).
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     timer = threading.Timer(0.5, os.kill, args=(os.getpid(), signal.SIGINT))
     start = time.monotonic()
     timer.start()
@@ -216,6 +219,7 @@ def test_ctrl_c_stops_a_long_run_with_keyboard_interrupt() -> None:
             mwmr.run(s)
     finally:
         timer.cancel()
+        signal.signal(signal.SIGINT, previous)
     assert time.monotonic() - start < 30.0
 
 
