@@ -81,7 +81,7 @@ pub struct CostBreakdown {
 }
 
 impl CostBreakdown {
-    /// The total cost (26).
+    /// The total cost (26), with PSO-DMPC's rate term when it is set.
     pub fn total(&self) -> f64 {
         self.tracking + self.control + self.collision + self.obstacle + self.terminal + self.rate
     }

@@ -33,7 +33,7 @@ use crate::seed::pso_solve_seed;
 use crate::settings::DmpcSettings;
 use basis::Basis;
 use feedback::FeedbackLaw;
-use mwmr_model::{RobotModel, State, Torque};
+use mwmr_model::{RobotModel, State};
 use mwmr_pso::{Pso, PsoOptions};
 
 mod basis;
@@ -183,11 +183,7 @@ impl Controller for PsoDmpc {
     fn solve(&mut self, obs: &Observation<'_>, plan: &mut Plan) -> SolveStats {
         self.problem.update(obs);
         if self.rate_weight > 0.0 && self.has_previous {
-            let u = &self.previous;
-            let last = self
-                .problem
-                .model()
-                .saturate(&Torque::new(u[0], u[1], u[2], u[3]));
+            let last = self.problem.torque(&self.previous, 0);
             self.problem.set_rate_term(self.rate_weight, last);
         }
         let seed = pso_solve_seed(self.seed, self.id, obs.step);
