@@ -273,6 +273,11 @@ impl Problem {
         self.previous_torque = previous;
     }
 
+    /// The rate term's weight and anchor (see [`Problem::set_rate_term`]).
+    pub fn rate_term(&self) -> (f64, Torque) {
+        (self.rate_weight, self.previous_torque)
+    }
+
     /// Number of neighbours heard this step.
     pub fn neighbour_count(&self) -> usize {
         self.n_neighbours

@@ -143,6 +143,10 @@ pub struct DmpcSettings {
     /// swarm's cost, which damps the swarm's step-to-step noise in the command; `0`: the
     /// paper's cost; default 200 (docs/paper-map.md, "PSO search space").
     pub pso_rate_weight: f64,
+    /// PSO-DMPC only: Gauss–Newton steps that polish the swarm's best plan, each kept only if
+    /// it lowers the cost; `0`: the paper (the swarm's best as it is), at most 20, default 2
+    /// (docs/paper-map.md, "PSO search space").
+    pub pso_refine_steps: usize,
     /// A neighbour whose freshest message is older than this many steps is no longer a
     /// formation neighbour (only with network faults; docs/scenarios.md, `[network]`). Default 10.
     pub message_timeout_steps: u32,
@@ -191,7 +195,8 @@ impl Default for DmpcSettings {
             pso_feedback_slide: 0.2,
             pso_penalty_smoothing: 0.05,
             pso_line_search: true,
-            pso_rate_weight: 200.0,
+            pso_rate_weight: 0.0,
+            pso_refine_steps: 2,
             message_timeout_steps: 10,
             reanchor_stale_plans: true,
         }

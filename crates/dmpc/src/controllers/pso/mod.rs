@@ -35,9 +35,14 @@ use basis::Basis;
 use feedback::FeedbackLaw;
 use mwmr_model::{RobotModel, State};
 use mwmr_pso::{Pso, PsoOptions};
+use refine::Refiner;
 
 mod basis;
 pub mod feedback;
+mod refine;
+
+/// The most Gauss–Newton steps [`DmpcSettings::pso_refine_steps`] may ask for.
+pub const MAX_REFINE_STEPS: usize = 20;
 
 /// One robot's PSO-DMPC controller.
 #[derive(Debug)]
@@ -64,6 +69,8 @@ pub struct PsoDmpc {
     line_search: bool,
     /// [`DmpcSettings::pso_rate_weight`].
     rate_weight: f64,
+    /// The Gauss–Newton polish of the swarm's best ([`DmpcSettings::pso_refine_steps`]).
+    refiner: Option<Refiner>,
 }
 
 impl PsoDmpc {
@@ -131,7 +138,14 @@ impl PsoDmpc {
             rate.is_finite() && rate >= 0.0,
             "a finite, non-negative weight",
         )?;
+        check(
+            "dmpc.pso_refine_steps",
+            dmpc.pso_refine_steps <= MAX_REFINE_STEPS,
+            "at most 20 steps",
+        )?;
         problem.set_penalty_smoothing(w);
+        let refiner = (dmpc.pso_refine_steps > 0)
+            .then(|| Refiner::new(problem.model().clone(), dmpc.horizon, dmpc.pso_refine_steps));
         let dim = problem.dim();
         let basis = Basis::new(dmpc);
         let zdim = basis.dim();
@@ -156,6 +170,7 @@ impl PsoDmpc {
             bounds: (lo, hi),
             line_search: dmpc.pso_line_search,
             rate_weight: rate,
+            refiner,
         })
     }
 
@@ -237,6 +252,11 @@ impl Controller for PsoDmpc {
                         cost,
                         &mut self.scratch,
                     );
+                    cost = c;
+                    evaluations += n;
+                }
+                if let Some(refiner) = &mut self.refiner {
+                    let (c, n) = refiner.refine(problem, &mut self.previous, cost, self.bounds);
                     cost = c;
                     evaluations += n;
                 }

@@ -125,19 +125,19 @@ impl Linearization {
 /// The model rolled out at a torque sequence, with every step's Jacobians and their chained
 /// products (buffers sized once for the horizon).
 #[derive(Clone, Debug)]
-pub(super) struct Rollout {
+pub(crate) struct Rollout {
     lin: Linearization,
     /// `x(k), x(k+1), …, x(k+N_p)`.
-    pub(super) states: Vec<State>,
+    pub(crate) states: Vec<State>,
     a_mats: Vec<StateJacobian>,
     b_mats: Vec<InputJacobian>,
     /// `∂x(k+s+1)/∂u(k+t)` at `[s·N_p + t]`, `t ≤ s`.
-    pub(super) sens: Vec<InputJacobian>,
+    pub(crate) sens: Vec<InputJacobian>,
 }
 
 impl Rollout {
     /// Buffers for horizon `n`.
-    pub(super) fn new(model: RobotModel, n: usize) -> Self {
+    pub(crate) fn new(model: RobotModel, n: usize) -> Self {
         Self {
             lin: Linearization::new(model),
             states: vec![State::default(); n + 1],
@@ -154,7 +154,7 @@ impl Rollout {
 
     /// Rolls the model out from `problem`'s initial state at the torques `u` (`u[4s + w]`), with
     /// the Jacobians of every step and the sensitivities `∂x(k+s+1)/∂u(k+t)`.
-    pub(super) fn linearize(&mut self, problem: &Problem, u: &[f64]) {
+    pub(crate) fn linearize(&mut self, problem: &Problem, u: &[f64]) {
         let n = problem.horizon();
         let integrator = problem.integrator();
         let mut x = *problem.initial_state();

@@ -146,6 +146,7 @@ mod penalty;
 mod qp;
 
 pub use iteration::SqpIteration;
+pub(crate) use linearization::Rollout;
 pub use linearization::{InputJacobian, Linearization, StateJacobian};
 
 use crate::controller::{Controller, Observation, Plan, SolveStats, SolveStatus, shift_controls};

@@ -1,0 +1,253 @@
+//! A Gauss–Newton polish of the swarm's best plan ([`DmpcSettings::pso_refine_steps`]).
+//!
+//! The swarm finds the basin; twenty particles cannot find its floor. Where no collision or
+//! obstacle penalty acts, the cost (26) is a smooth sum of squares, and each step linearizes
+//! the rollout at the plan (SQP-DMPC's analytic sensitivities `G_{s,t} = ∂p(k+s+1)/∂u(k+t)`)
+//! and solves `H δ = −g`, half the cost's Gauss–Newton Hessian and its gradient:
+//!
+//! ```text
+//! g = Σ_s Σ_{t≤s} G_{s,t}ᵀ W_s e_s + R u + w_Δ (u(k|k) − u(k−1|k−1))
+//! H = Σ_s G_sᵀ W_s G_s + R + w_Δ E₀          (W_s = Q, times 1 + w_T at s = N_p − 1)
+//! ```
+//!
+//! then tries `u + α δ` clipped into the torque box for `α = 1, ½, ¼` and keeps the first that
+//! lowers the swarm's cost and meets no penalty. A plan a penalty acts on is left to the swarm:
+//! there the cost has the cliffs `K (R − d)`, K = 10⁷, that a quadratic model cannot follow, and
+//! polished plans pressed against them tracked 2–3× worse in Example 3 (docs/paper-map.md).
+//!
+//! [`DmpcSettings::pso_refine_steps`]: crate::settings::DmpcSettings::pso_refine_steps
+
+use crate::controllers::sqp::Rollout;
+use crate::problem::{CostBreakdown, Problem, Weights};
+use mwmr_model::RobotModel;
+use nalgebra::{Matrix3x4, Vector3, Vector4};
+
+/// Buffers of the polish, sized once for the horizon.
+#[derive(Clone, Debug)]
+pub(super) struct Refiner {
+    rollout: Rollout,
+    steps: usize,
+    /// `H`, row-major `4N_p × 4N_p`, factored in place.
+    hess: Vec<f64>,
+    grad: Vec<f64>,
+    trial: Vec<f64>,
+}
+
+impl Refiner {
+    pub(super) fn new(model: RobotModel, horizon: usize, steps: usize) -> Self {
+        let m = 4 * horizon;
+        Self {
+            rollout: Rollout::new(model, horizon),
+            steps,
+            hess: vec![0.0; m * m],
+            grad: vec![0.0; m],
+            trial: vec![0.0; m],
+        }
+    }
+
+    /// Polishes `u` (in the torque box `[lo, hi]`, cost `cost`) in place; returns its cost and
+    /// the cost evaluations made.
+    pub(super) fn refine(
+        &mut self,
+        problem: &Problem,
+        u: &mut [f64],
+        mut cost: f64,
+        (lo, hi): (f64, f64),
+    ) -> (f64, usize) {
+        let penalised = |b: &CostBreakdown| b.collision + b.obstacle > 0.0;
+        let mut evaluations = 1;
+        if penalised(&problem.breakdown(u)) {
+            return (cost, evaluations);
+        }
+        for _ in 0..self.steps {
+            self.rollout.linearize(problem, u);
+            self.assemble(problem, u);
+            let m = self.grad.len();
+            // Torques on the box's faces that the gradient pushes out stay there (projected
+            // Newton): their rows and columns leave the system.
+            for i in 0..m {
+                let g = self.grad[i];
+                if (u[i] <= lo && g > 0.0) || (u[i] >= hi && g < 0.0) {
+                    self.grad[i] = 0.0;
+                    for j in 0..m {
+                        self.hess[i * m + j] = 0.0;
+                        self.hess[j * m + i] = 0.0;
+                    }
+                    self.hess[i * m + i] = 1.0;
+                }
+            }
+            if !cholesky_solve(&mut self.hess, &mut self.grad, m) {
+                break;
+            }
+            let mut improved = false;
+            for alpha in [1.0, 0.5, 0.25] {
+                for ((t, &x), &d) in self.trial.iter_mut().zip(u.iter()).zip(&self.grad) {
+                    *t = (x - alpha * d).clamp(lo, hi);
+                }
+                let b = problem.breakdown(&self.trial);
+                evaluations += 1;
+                if b.total() < cost && !penalised(&b) {
+                    cost = b.total();
+                    u.copy_from_slice(&self.trial);
+                    improved = true;
+                    break;
+                }
+            }
+            if !improved {
+                break;
+            }
+        }
+        (cost, evaluations)
+    }
+
+    /// `H` and `g` (half the smooth part's Gauss–Newton Hessian and gradient) at the rollout of
+    /// `u`.
+    fn assemble(&mut self, problem: &Problem, u: &[f64]) {
+        let n = problem.horizon();
+        let m = 4 * n;
+        let Weights { q, r, terminal, .. } = problem.weights();
+        self.hess.fill(0.0);
+        for (i, g) in self.grad.iter_mut().enumerate() {
+            *g = r[i % 4] * u[i];
+            self.hess[i * m + i] = r[i % 4];
+        }
+        let (rate, previous) = problem.rate_term();
+        if rate > 0.0 {
+            for w in 0..4 {
+                self.grad[w] += rate * (u[w] - previous[w]);
+                self.hess[w * m + w] += rate;
+            }
+        }
+        let sens = &self.rollout.sens;
+        let pose_rows = |s: usize, t: usize| -> Matrix3x4<f64> {
+            sens[s * n + t].fixed_view::<3, 4>(0, 0).into_owned()
+        };
+        for s in 0..n {
+            let x = &self.rollout.states[s + 1];
+            let w: Vector3<f64> = if s + 1 == n { q * (1.0 + terminal) } else { q };
+            let we = w.component_mul(&problem.pose_error(&x.pose, s));
+            for t in 0..=s {
+                let gt = pose_rows(s, t);
+                add_to(&mut self.grad[4 * t..4 * t + 4], &(gt.transpose() * we));
+                let wg = Matrix3x4::from_fn(|a, b| w[a] * gt[(a, b)]);
+                // The factorization reads the lower triangle only.
+                for t2 in 0..=t {
+                    let block = wg.transpose() * pose_rows(s, t2);
+                    add_block(&mut self.hess, m, t, t2, |a, b| block[(a, b)]);
+                }
+            }
+        }
+    }
+}
+
+fn add_to(dst: &mut [f64], v: &Vector4<f64>) {
+    for (d, x) in dst.iter_mut().zip(v.iter()) {
+        *d += x;
+    }
+}
+
+/// Adds the 4×4 block `f(a, b)` at block row `t`, block column `t2` of the `m × m` matrix.
+fn add_block(h: &mut [f64], m: usize, t: usize, t2: usize, f: impl Fn(usize, usize) -> f64) {
+    for a in 0..4 {
+        for b in 0..4 {
+            h[(4 * t + a) * m + 4 * t2 + b] += f(a, b);
+        }
+    }
+}
+
+/// Solves `A x = b` for symmetric positive definite `A` (`m × m`, row-major, lower triangle
+/// read) by Cholesky in place: `A` is overwritten by its factor and `b` by `x`. False if `A` is not positive definite.
+fn cholesky_solve(a: &mut [f64], b: &mut [f64], m: usize) -> bool {
+    for j in 0..m {
+        let mut d = a[j * m + j];
+        for k in 0..j {
+            d -= a[j * m + k] * a[j * m + k];
+        }
+        if !(d > 0.0 && d.is_finite()) {
+            return false;
+        }
+        let d = d.sqrt();
+        a[j * m + j] = d;
+        for i in j + 1..m {
+            let mut v = a[i * m + j];
+            for k in 0..j {
+                v -= a[i * m + k] * a[j * m + k];
+            }
+            a[i * m + j] = v / d;
+        }
+    }
+    for i in 0..m {
+        let mut v = b[i];
+        for k in 0..i {
+            v -= a[i * m + k] * b[k];
+        }
+        b[i] = v / a[i * m + i];
+    }
+    for i in (0..m).rev() {
+        let mut v = b[i];
+        for k in i + 1..m {
+            v -= a[k * m + i] * b[k];
+        }
+        b[i] = v / a[i * m + i];
+    }
+    true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::controller::Observation;
+    use crate::reference::Reference;
+    use crate::settings::DmpcSettings;
+    use mwmr_model::{RobotParams, State};
+
+    /// A leader moving at 0.3 m/s, 0.1 m behind and turned from a line reference: no penalty.
+    fn leader_problem() -> Problem {
+        let model = RobotModel::new(RobotParams::default()).expect("paper parameters");
+        let mut problem = Problem::new(model.clone(), &DmpcSettings::default()).expect("valid");
+        let reference = Reference::Line {
+            start: [0.0, 0.0],
+            velocity: [0.5, 0.2],
+            heading: 0.3,
+        };
+        let mut state = State::default();
+        state.pose = mwmr_model::Pose::new(-0.1, 0.05, 0.1);
+        state.wheel_speeds =
+            model.wheel_speeds_for_body_velocity(&nalgebra::Vector3::new(0.3, 0.0, 0.1));
+        let obs = Observation {
+            id: 1,
+            step: 0,
+            time: 0.0,
+            state: &state,
+            offset: [0.0, 0.0],
+            reference: Some(&reference),
+            inbox: &[],
+            obstacles: &[],
+        };
+        problem.update(&obs);
+        problem.set_rate_term(50.0, mwmr_model::Torque::new(0.2, -0.1, 0.3, 0.0));
+        problem
+    }
+
+    #[test]
+    fn the_gradient_is_half_the_costs_central_difference() {
+        let problem = leader_problem();
+        let n = problem.horizon();
+        let u: Vec<f64> = (0..4 * n).map(|i| 0.4 * ((i as f64) * 0.7).sin()).collect();
+        let mut r = Refiner::new(problem.model().clone(), n, 1);
+        r.rollout.linearize(&problem, &u);
+        r.assemble(&problem, &u);
+        let h = 1e-6;
+        for i in 0..4 * n {
+            let (mut up, mut down) = (u.clone(), u.clone());
+            up[i] += h;
+            down[i] -= h;
+            let fd = (problem.cost(&up) - problem.cost(&down)) / (4.0 * h);
+            assert!(
+                (r.grad[i] - fd).abs() <= 1e-4 * fd.abs().max(1.0),
+                "∂J/∂u[{i}]: {} against {fd}",
+                r.grad[i]
+            );
+        }
+    }
+}
