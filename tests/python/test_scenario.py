@@ -56,9 +56,9 @@ def test_to_toml_reads_back_to_an_equal_scenario() -> None:
 def test_unnamed_settings_take_the_papers_values() -> None:
     s = mwmr.Scenario.from_toml(MINIMAL)
     # §4: N_p = 7, Nc_max = 5, K_coll = K_obs = 1e7; Table 1: t_s = 0.025 s. M_pop is ours:
-    # 20 where the paper has 50 (the paper preset's).
+    # 10 where the paper has 50 (the paper preset's).
     assert s.dmpc.horizon == 7
-    assert s.pso.particles == 20
+    assert s.pso.particles == 10
     assert s.pso.iterations == 5
     assert s.dmpc.k_coll == pytest.approx(1e7)
     assert s.robot.sample_time == pytest.approx(0.025)
@@ -88,7 +88,7 @@ def test_copies_are_independent() -> None:
     s = mwmr.Scenario.from_toml(MINIMAL)
     for c in (s.copy(), copy.copy(s), copy.deepcopy(s)):
         c.pso.particles = 7
-        assert s.pso.particles == 20
+        assert s.pso.particles == 10
 
 
 def test_a_rejected_change_names_the_field_and_changes_nothing() -> None:
@@ -97,7 +97,7 @@ def test_a_rejected_change_names_the_field_and_changes_nothing() -> None:
         s.pso.particles = 0
     assert isinstance(info.value, ValueError)
     assert isinstance(info.value, mwmr.MwmrError)
-    assert s.pso.particles == 20
+    assert s.pso.particles == 10
     with pytest.raises(mwmr.ScenarioError, match=r"dmpc\.nonsense"):
         s.dmpc.nonsense = 1
     with pytest.raises(mwmr.ScenarioError, match="duration"):
@@ -184,7 +184,7 @@ def test_the_paper_preset_applies_its_values_and_later_changes_win() -> None:
     assert s.dmpc.reference_relay_gain == 0.0
     assert s.dmpc.neighbour_heading == "trajectory"
     assert s.compensator.k1 == [-1000.0, -1000.0, -1000.0]
-    assert (s.pso.particles, s.dmpc.pso_rate_weight) == (50, 0.0)
+    assert (s.pso.particles, s.dmpc.pso_refine_steps) == (50, 0)
     t = mwmr.Scenario.load(EXAMPLES[0])
     t.update({"preset": "paper", "dmpc.leader_gain": 3.0})
     assert t.dmpc.leader_gain == 3.0

@@ -1,4 +1,4 @@
-//! One PSO-DMPC agent-step at a scenario's defaults: N_p = 7, 20 particles × 5 iterations,
+//! One PSO-DMPC agent-step at a scenario's defaults: N_p = 7, 10 particles × 5 iterations,
 //! three neighbours' messages, two obstacles (Example 1's). Also a 4-robot, 12 s closed-loop run.
 
 #[path = "../tests/common/mod.rs"]

@@ -4,7 +4,7 @@
 //! 18 more from closed-loop runs of family scenarios (PSO-DMPC, seed 1: robots 1 and a middle one
 //! at 1, 3 and 5 s), solves each with SQP-DMPC (the paper's settings: random initial guess in the
 //! torque box, `I_max = 30`), with the bare PSO over the wheel torques at three budgets (50 × 5 as
-//! in the paper, 50 × 20, 100 × 50) and with the PSO-DMPC controller at its defaults (20 × 5 in
+//! in the paper, 50 × 20, 100 × 50) and with the PSO-DMPC controller at its defaults (10 × 5 in
 //! body-frame coordinates with its seeds, the cost of its plan taken without the smoothing and
 //! the rate term), and
 //! prints the costs (26) and the relative gaps as a Markdown table.

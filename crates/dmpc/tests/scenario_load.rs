@@ -169,7 +169,7 @@ fn minimal_scenario_takes_the_papers_defaults() {
     let s = Scenario::from_toml_str(MINIMAL, "m.toml").expect("valid");
     assert_eq!(s.dmpc, mwmr_dmpc::DmpcSettings::default());
     let swarm = mwmr_pso::PsoOptions {
-        particles: 20,
+        particles: 10,
         ..mwmr_pso::PsoOptions::default()
     };
     assert_eq!(s.pso, swarm);
@@ -182,7 +182,7 @@ fn minimal_scenario_takes_the_papers_defaults() {
 fn a_partial_pso_table_keeps_the_scenarios_swarm_size_and_the_paper_preset_has_50() {
     let partial = format!("{MINIMAL}\n[pso]\niterations = 9\n");
     let s = Scenario::from_toml_str(&partial, "p.toml").expect("valid");
-    assert_eq!((s.pso.particles, s.pso.iterations), (20, 9));
+    assert_eq!((s.pso.particles, s.pso.iterations), (10, 9));
     let paper = format!("preset = \"paper\"\n{partial}");
     let s = Scenario::from_toml_str(&paper, "p.toml").expect("valid");
     assert_eq!((s.pso.particles, s.pso.iterations), (50, 9));
@@ -262,6 +262,8 @@ fn nested_settings_are_validated_with_their_paths() {
     assert_eq!(e.field(), Some("plant.substeps"));
     let e = err(&format!("{MINIMAL}\n[dmpc]\npso_rate_weight = -1.0\n"));
     assert_eq!(e.field(), Some("dmpc.pso_rate_weight"));
+    let e = err(&format!("{MINIMAL}\n[dmpc]\npso_refine_steps = 1000000\n"));
+    assert_eq!(e.field(), Some("dmpc.pso_refine_steps"));
 }
 
 #[test]

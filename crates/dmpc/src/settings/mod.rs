@@ -141,10 +141,10 @@ pub struct DmpcSettings {
     pub pso_line_search: bool,
     /// PSO-DMPC only: weight `w_Δ` ((N·m)⁻²) of a term `w_Δ ‖u(k|k) − u(k−1|k−1)‖²` in the
     /// swarm's cost, which damps the swarm's step-to-step noise in the command; `0`: the
-    /// paper's cost; default 200 (docs/paper-map.md, "PSO search space").
+    /// paper's cost and the default (docs/paper-map.md, "PSO search space").
     pub pso_rate_weight: f64,
     /// PSO-DMPC only: Gauss–Newton steps that polish the swarm's best plan, each kept only if
-    /// it lowers the cost; `0`: the paper (the swarm's best as it is), at most 20, default 2
+    /// it lowers the cost; `0`: the paper (the swarm's best as it is), at most 20, default 1
     /// (docs/paper-map.md, "PSO search space").
     pub pso_refine_steps: usize,
     /// A neighbour whose freshest message is older than this many steps is no longer a
@@ -196,7 +196,7 @@ impl Default for DmpcSettings {
             pso_penalty_smoothing: 0.05,
             pso_line_search: true,
             pso_rate_weight: 0.0,
-            pso_refine_steps: 2,
+            pso_refine_steps: 1,
             message_timeout_steps: 10,
             reanchor_stale_plans: true,
         }

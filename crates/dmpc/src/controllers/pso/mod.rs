@@ -3,11 +3,13 @@
 //! Each solve:
 //! 1. [`Problem::update`] sets the desired states (31) from the messages (and the reference for
 //!    the leader);
-//! 2. the swarm searches the torque box (28) for the minimum of the cost (26), with 20
+//! 2. the swarm searches the torque box (28) for the minimum of the cost (26), with 10
 //!    particles × 5 iterations (the paper: 50 × 5), in the coordinates of
 //!    [`DmpcSettings::pso_basis`] and [`DmpcSettings::pso_blocks`] (the paper: the `4·N_p`
-//!    wheel torques), plus the rate term of [`DmpcSettings::pso_rate_weight`];
-//! 3. the plan is the best position (saturated) and its rollout through the prediction model
+//!    wheel torques), plus the rate term of [`DmpcSettings::pso_rate_weight`] when set;
+//! 3. where no penalty acts, a Gauss–Newton step polishes the best position
+//!    ([`DmpcSettings::pso_refine_steps`], `refine`);
+//! 4. the plan is the best position (saturated) and its rollout through the prediction model
 //!    (27), so `Plan::states[s] = x*(k+s|k)`.
 //!
 //! **Warm start** ([`DmpcSettings::warm_start`], default on): the previous optimum shifted by one
@@ -95,7 +97,8 @@ impl PsoDmpc {
     /// let stats = c.solve(&obs, &mut plan);
     /// assert_eq!(plan.controls.len(), 7);
     /// assert_eq!(plan.states.len(), 8);
-    /// assert_eq!(stats.evaluations, 250); // PsoOptions::default(): the paper's 50 × 5
+    /// // PsoOptions::default(): the paper's 50 × 5, then the polish's few evaluations
+    /// assert!((250..260).contains(&stats.evaluations));
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn new(

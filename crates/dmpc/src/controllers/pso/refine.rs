@@ -10,7 +10,7 @@
 //! H = Σ_s G_sᵀ W_s G_s + R + w_Δ E₀          (W_s = Q, times 1 + w_T at s = N_p − 1)
 //! ```
 //!
-//! then tries `u + α δ` clipped into the torque box for `α = 1, ½, ¼` and keeps the first that
+//! then tries `u + α δ` clipped into the torque box for `α = 1, ½, …, 1/16` and keeps the first that
 //! lowers the swarm's cost and meets no penalty. A plan a penalty acts on is left to the swarm:
 //! there the cost has the cliffs `K (R − d)`, K = 10⁷, that a quadratic model cannot follow, and
 //! polished plans pressed against them tracked 2–3× worse in Example 3 (docs/paper-map.md).
@@ -21,6 +21,10 @@ use crate::controllers::sqp::Rollout;
 use crate::problem::{CostBreakdown, Problem, Weights};
 use mwmr_model::RobotModel;
 use nalgebra::{Matrix3x4, Vector3, Vector4};
+
+/// The fractions of the Gauss–Newton step tried, longest first: the rollout bends with the
+/// heading and kinks where a wheel's friction changes sign, so the full step can overshoot.
+const STEP_LENGTHS: [f64; 5] = [1.0, 0.5, 0.25, 0.125, 0.0625];
 
 /// Buffers of the polish, sized once for the horizon.
 #[derive(Clone, Debug)]
@@ -80,7 +84,7 @@ impl Refiner {
                 break;
             }
             let mut improved = false;
-            for alpha in [1.0, 0.5, 0.25] {
+            for alpha in STEP_LENGTHS {
                 for ((t, &x), &d) in self.trial.iter_mut().zip(u.iter()).zip(&self.grad) {
                     *t = (x - alpha * d).clamp(lo, hi);
                 }
@@ -249,5 +253,77 @@ mod tests {
                 r.grad[i]
             );
         }
+    }
+
+    #[test]
+    fn a_step_lowers_the_cost_and_more_steps_reach_sqps_minimum() {
+        let problem = leader_problem();
+        let n = problem.horizon();
+        let bounds = (-5.0, 5.0);
+        let mut u = vec![0.0; 4 * n];
+        let start = problem.cost(&u);
+        let mut one = Refiner::new(problem.model().clone(), n, 1);
+        let (after_one, evaluations) = one.refine(&problem, &mut u, start, bounds);
+        assert!(after_one < 0.5 * start, "{start} → {after_one}");
+        assert!((2..=4).contains(&evaluations));
+        assert_eq!(after_one, problem.cost(&u));
+        // More steps approach the minimum SQP-DMPC's solver finds from the same start.
+        let mut many = Refiner::new(problem.model().clone(), n, MAX_STEPS_IN_TEST);
+        let (floor, _) = many.refine(&problem, &mut u, after_one, bounds);
+        let mut sqp = crate::SqpController::new(
+            1,
+            problem.model().clone(),
+            &DmpcSettings::default(),
+            &crate::SqpSettings::default(),
+            1,
+        )
+        .expect("valid");
+        let (best, _, _) = sqp.minimize(&problem, &vec![0.0; 4 * n]);
+        let optimum = problem.cost(&best);
+        eprintln!("{start} → {after_one} → {floor}; SQP {optimum}");
+        assert!(
+            floor <= after_one && floor < 1.05 * optimum,
+            "{floor} against SQP's {optimum}"
+        );
+    }
+
+    const MAX_STEPS_IN_TEST: usize = 20;
+
+    #[test]
+    fn a_plan_a_penalty_acts_on_is_left_to_the_swarm() {
+        // A neighbour holding still 0.3 m ahead: inside R_coll at every step of a zero plan.
+        let model = RobotModel::new(RobotParams::default()).expect("paper parameters");
+        let mut problem = Problem::new(model.clone(), &DmpcSettings::default()).expect("valid");
+        let msg = crate::messages::AgentMessage {
+            sender: 2,
+            step: 0,
+            offset: [0.3, 0.0],
+            controls: vec![[0.0; 4]; 7],
+            states: vec![[0.3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]; 8],
+            ..Default::default()
+        };
+        let reference = Reference::Line {
+            start: [1.0, 0.0],
+            velocity: [0.0, 0.0],
+            heading: 0.0,
+        };
+        let state = State::default();
+        let obs = Observation {
+            id: 1,
+            step: 0,
+            time: 0.0,
+            state: &state,
+            offset: [0.0, 0.0],
+            reference: Some(&reference),
+            inbox: std::slice::from_ref(&msg),
+            obstacles: &[],
+        };
+        problem.update(&obs);
+        let mut u = vec![0.0; 28];
+        let cost = problem.cost(&u);
+        assert!(problem.breakdown(&u).collision > 0.0);
+        let mut r = Refiner::new(model, 7, 1);
+        assert_eq!(r.refine(&problem, &mut u, cost, (-5.0, 5.0)), (cost, 1));
+        assert!(u.iter().all(|&v| v == 0.0));
     }
 }

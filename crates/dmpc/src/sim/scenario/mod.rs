@@ -128,9 +128,9 @@ impl Default for Scenario {
     }
 }
 
-/// PSO-DMPC's swarm size where a scenario names none: 20 particles, where the paper (and
+/// PSO-DMPC's swarm size where a scenario names none: 10 particles, where the paper (and
 /// [`PsoOptions::default`]) has 50 (docs/paper-map.md, "Swarm size").
-pub const DMPC_PARTICLES: usize = 20;
+pub const DMPC_PARTICLES: usize = 10;
 
 /// Largest number of sampling steps a scenario may ask for (`duration / t_s`); beyond it the
 /// recorded time series would not fit in memory.

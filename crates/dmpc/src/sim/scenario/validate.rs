@@ -106,6 +106,16 @@ impl Scenario {
         non_negative("dmpc.pso_feedback_slide", d.pso_feedback_slide)?;
         non_negative("dmpc.pso_penalty_smoothing", d.pso_penalty_smoothing)?;
         non_negative("dmpc.pso_rate_weight", d.pso_rate_weight)?;
+        if d.pso_refine_steps > crate::controllers::pso::MAX_REFINE_STEPS {
+            return Err(ScenarioError::at_field(
+                "dmpc.pso_refine_steps",
+                format!(
+                    "at most {} Gauss–Newton steps, found {}",
+                    crate::controllers::pso::MAX_REFINE_STEPS,
+                    d.pso_refine_steps
+                ),
+            ));
+        }
         non_negative("dmpc.terminal_weight", d.terminal_weight)?;
         positive("dmpc.detection_range", d.detection_range)?;
         if d.detection_range <= d.r_coll + d.safety_margin {
