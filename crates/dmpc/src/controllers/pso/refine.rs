@@ -160,32 +160,27 @@ fn add_block(h: &mut [f64], m: usize, t: usize, t2: usize, f: impl Fn(usize, usi
 }
 
 /// Solves `A x = b` for symmetric positive definite `A` (`m × m`, row-major, lower triangle
-/// read) by Cholesky in place: `A` is overwritten by its factor and `b` by `x`. False if `A` is not positive definite.
+/// read) by Cholesky in place: `A`'s lower triangle becomes the factor `L` and `b` becomes `x`.
+/// False if `A` is not positive definite.
 fn cholesky_solve(a: &mut [f64], b: &mut [f64], m: usize) -> bool {
     for j in 0..m {
-        let mut d = a[j * m + j];
-        for k in 0..j {
-            d -= a[j * m + k] * a[j * m + k];
-        }
+        let (top, below) = a.split_at_mut((j + 1) * m);
+        let row_j = &mut top[j * m..];
+        let d = row_j[j] - dot(&row_j[..j], &row_j[..j]);
         if !(d > 0.0 && d.is_finite()) {
             return false;
         }
         let d = d.sqrt();
-        a[j * m + j] = d;
-        for i in j + 1..m {
-            let mut v = a[i * m + j];
-            for k in 0..j {
-                v -= a[i * m + k] * a[j * m + k];
-            }
-            a[i * m + j] = v / d;
+        row_j[j] = d;
+        let l_j = &row_j[..j];
+        for row_i in below.chunks_exact_mut(m) {
+            row_i[j] = (row_i[j] - dot(&row_i[..j], l_j)) / d;
         }
     }
+    // L y = b, then Lᵀ x = y.
     for i in 0..m {
-        let mut v = b[i];
-        for k in 0..i {
-            v -= a[i * m + k] * b[k];
-        }
-        b[i] = v / a[i * m + i];
+        let row = &a[i * m..i * m + i + 1];
+        b[i] = (b[i] - dot(&row[..i], &b[..i])) / row[i];
     }
     for i in (0..m).rev() {
         let mut v = b[i];
@@ -197,6 +192,23 @@ fn cholesky_solve(a: &mut [f64], b: &mut [f64], m: usize) -> bool {
     true
 }
 
+/// `Σ a_k b_k` with four partial sums (the factorization's inner loop).
+#[inline(always)]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0; 4];
+    let (ca, cb) = (a.chunks_exact(4), b.chunks_exact(4));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for k in 0..4 {
+            acc[k] += x[k] * y[k];
+        }
+    }
+    let mut tail = 0.0;
+    for (x, y) in ra.iter().zip(rb) {
+        tail += x * y;
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+}
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -325,5 +337,22 @@ mod tests {
         let mut r = Refiner::new(model, 7, 1);
         assert_eq!(r.refine(&problem, &mut u, cost, (-5.0, 5.0)), (cost, 1));
         assert!(u.iter().all(|&v| v == 0.0));
+    }
+
+    #[test]
+    fn cholesky_solves_what_nalgebra_solves() {
+        let m = 11;
+        let g = nalgebra::DMatrix::from_fn(m, m, |i, j| ((i * 7 + j * 3) as f64 * 0.37).sin());
+        let a = &g * g.transpose() + nalgebra::DMatrix::identity(m, m) * 0.1;
+        let b = nalgebra::DVector::from_fn(m, |i, _| (i as f64).cos());
+        let expected = a.clone().lu().solve(&b).expect("invertible");
+        let mut flat: Vec<f64> = (0..m * m).map(|k| a[(k / m, k % m)]).collect();
+        let mut x: Vec<f64> = b.iter().copied().collect();
+        assert!(cholesky_solve(&mut flat, &mut x, m));
+        for (x, e) in x.iter().zip(expected.iter()) {
+            assert!((x - e).abs() < 1e-9 * e.abs().max(1.0), "{x} against {e}");
+        }
+        let mut indefinite = vec![1.0, 2.0, 2.0, 1.0];
+        assert!(!cholesky_solve(&mut indefinite, &mut [1.0, 1.0], 2));
     }
 }
