@@ -117,6 +117,8 @@ pub struct Problem {
     desired: Vec<Pose>,
     /// `p̂_j(k+s+1|k)` at `[s * n_neighbours + j]`.
     neighbour_positions: Vec<Vector2<f64>>,
+    /// The neighbours' terms of (31) summed, per step (a buffer of `update`).
+    sums: Vec<Vector3<f64>>,
     n_neighbours: usize,
     obstacles: Vec<Obstacle>,
     /// The obstacles the robot can reach within the horizon (see [`Reach`]); the others
@@ -214,6 +216,7 @@ impl Problem {
             x0: State::default(),
             desired: vec![Pose::zeros(); n],
             neighbour_positions: Vec::with_capacity(8 * n),
+            sums: vec![Vector3::zeros(); n],
             n_neighbours: 0,
             obstacles: Vec::new(),
             active_obstacles: Vec::new(),
@@ -325,33 +328,39 @@ impl Problem {
         let h_i = Vector2::new(obs.offset[0], obs.offset[1]);
         let theta_i = obs.state.pose.z;
 
-        self.n_neighbours = obs.inbox.len();
+        let nn = obs.inbox.len();
+        self.n_neighbours = nn;
         self.neighbour_positions.clear();
+        self.neighbour_positions.resize(n * nn, Vector2::zeros());
         let relayed = if obs.reference.is_none() && self.relay_gain > 0.0 {
             best_reference(obs.inbox)
         } else {
             None
         };
         self.anchored = obs.reference.is_some() || relayed.is_some();
-        for s in 0..n {
-            let mut sum = Vector3::zeros();
-            let mut count = 0.0;
-            for msg in obs.inbox {
+        // One message at a time (each read once, in cache), summed per step in inbox order.
+        self.sums.clear();
+        self.sums.resize(n, Vector3::zeros());
+        for (j, msg) in obs.inbox.iter().enumerate() {
+            let h_j = Vector2::new(msg.offset[0], msg.offset[1]);
+            let first_heading = msg.state_at(obs.step, 1).map(|f| f[2]);
+            for s in 0..n {
                 let x = msg.state_at(obs.step, s + 1).unwrap_or([0.0; 7]);
                 // Collisions are checked against the plan as sent, held at its end: a late
                 // plan's tail is a guess, and held it keeps the neighbour where it planned to be.
                 let held = msg.state_held_at(obs.step, s + 1).unwrap_or([0.0; 7]);
-                self.neighbour_positions
-                    .push(Vector2::new(held[0], held[1]));
-                let h_j = Vector2::new(msg.offset[0], msg.offset[1]);
+                self.neighbour_positions[s * nn + j] = Vector2::new(held[0], held[1]);
                 let p = Vector2::new(x[0], x[1]) + h_i - h_j;
                 let theta_j = match self.neighbour_heading {
                     NeighbourHeading::Trajectory => x[2],
-                    NeighbourHeading::Hold => msg.state_at(obs.step, 1).map_or(x[2], |f| f[2]),
+                    NeighbourHeading::Hold => first_heading.unwrap_or(x[2]),
                 };
-                sum += Vector3::new(p.x, p.y, wrap_angle(theta_j - theta_i));
-                count += 1.0;
+                self.sums[s] += Vector3::new(p.x, p.y, wrap_angle(theta_j - theta_i));
             }
+        }
+        for s in 0..n {
+            let mut sum = self.sums[s];
+            let mut count = nn as f64;
             if let Some(reference) = obs.reference {
                 let t = if self.reference_preview {
                     obs.time + (s + 1) as f64 * ts
