@@ -532,20 +532,26 @@ fn oldest_age(inbox: &[AgentMessage], now: u64) -> u32 {
         .unwrap_or(0)
 }
 
-/// Fills every robot's inbox with its neighbours' outboxes (neighbours in index order); returns
-/// the number of transmissions.
+/// Fills every robot's inbox with its neighbours' outboxes (neighbours in index order), robots
+/// in parallel (at 1,000 robots this copies ~60 MB a step); returns the number of transmissions.
 fn deliver(robots: &mut [Robot], adjacency: &[Vec<usize>]) -> u64 {
-    let mut n = 0;
-    for i in 0..robots.len() {
-        let mut inbox = std::mem::take(&mut robots[i].inbox);
+    let mut inboxes: Vec<Vec<AgentMessage>> = robots
+        .iter_mut()
+        .map(|r| std::mem::take(&mut r.inbox))
+        .collect();
+    let senders: &[Robot] = robots;
+    inboxes.par_iter_mut().enumerate().for_each(|(i, inbox)| {
         refill_inbox(
-            &mut inbox,
+            inbox,
             adjacency[i]
                 .iter()
-                .filter_map(|&j| robots[j].outbox.as_ref()),
+                .filter_map(|&j| senders[j].outbox.as_ref()),
         );
+    });
+    let mut n = 0;
+    for (r, inbox) in robots.iter_mut().zip(inboxes) {
         n += inbox.len() as u64;
-        robots[i].inbox = inbox;
+        r.inbox = inbox;
     }
     n
 }
