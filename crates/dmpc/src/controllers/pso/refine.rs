@@ -1,18 +1,18 @@
 //! A Gauss–Newton polish of the swarm's best plan ([`DmpcSettings::pso_refine_steps`]).
 //!
-//! The swarm finds the basin; twenty particles cannot find its floor. Where no collision or
-//! obstacle penalty acts, the cost (26) is a smooth sum of squares, and each step linearizes
-//! the rollout at the plan (SQP-DMPC's analytic sensitivities `G_{s,t} = ∂p(k+s+1)/∂u(k+t)`)
-//! and solves `H δ = −g`, half the cost's Gauss–Newton Hessian and its gradient:
+//! The swarm finds the basin; ten particles cannot find its floor. Away from the collision and
+//! obstacle penalties the cost (26) is a smooth sum of squares, and each step linearizes the
+//! rollout at the plan (SQP-DMPC's analytic sensitivities `G_{s,t} = ∂p(k+s+1)/∂u(k+t)`) and
+//! solves `H δ = −g`, with half the smooth part's Gauss–Newton Hessian and gradient:
 //!
 //! ```text
 //! g = Σ_s Σ_{t≤s} G_{s,t}ᵀ W_s e_s + R u + w_Δ (u(k|k) − u(k−1|k−1))
 //! H = Σ_s G_sᵀ W_s G_s + R + w_Δ E₀          (W_s = Q, times 1 + w_T at s = N_p − 1)
 //! ```
 //!
-//! then tries `u + α δ` clipped into the torque box for `α = 1, ½, …, 1/16` and keeps the first that
-//! lowers the swarm's cost and meets no penalty. A plan a penalty acts on is left to the swarm:
-//! there the cost has the cliffs `K (R − d)`, K = 10⁷, that a quadratic model cannot follow, and
+//! then tries `u + α δ` clipped into the torque box for `α = 1, ½, …, 1/16` and keeps the first
+//! that lowers the swarm's cost without raising its penalties. The penalties stay out of the
+//! model: their cliffs `K (R − d)`, K = 10⁷, are what a quadratic model cannot follow, and
 //! polished plans pressed against them tracked 2–3× worse in Example 3 (docs/paper-map.md).
 //!
 //! [`DmpcSettings::pso_refine_steps`]: crate::settings::DmpcSettings::pso_refine_steps
@@ -58,11 +58,9 @@ impl Refiner {
         mut cost: f64,
         (lo, hi): (f64, f64),
     ) -> (f64, usize) {
-        let penalised = |b: &CostBreakdown| b.collision + b.obstacle > 0.0;
+        let penalty = |b: &CostBreakdown| b.collision + b.obstacle;
+        let start = penalty(&problem.breakdown(u));
         let mut evaluations = 1;
-        if penalised(&problem.breakdown(u)) {
-            return (cost, evaluations);
-        }
         for _ in 0..self.steps {
             self.rollout.linearize(problem, u);
             self.assemble(problem, u);
@@ -90,7 +88,7 @@ impl Refiner {
                 }
                 let b = problem.breakdown(&self.trial);
                 evaluations += 1;
-                if b.total() < cost && !penalised(&b) {
+                if b.total() < cost && penalty(&b) <= start {
                     cost = b.total();
                     u.copy_from_slice(&self.trial);
                     improved = true;
@@ -302,8 +300,9 @@ mod tests {
     const MAX_STEPS_IN_TEST: usize = 20;
 
     #[test]
-    fn a_plan_a_penalty_acts_on_is_left_to_the_swarm() {
-        // A neighbour holding still 0.3 m ahead: inside R_coll at every step of a zero plan.
+    fn a_step_never_raises_the_penalties() {
+        // A robot moving at 0.3 m/s towards a neighbour holding still 0.3 m ahead: inside
+        // R_coll at every step.
         let model = RobotModel::new(RobotParams::default()).expect("paper parameters");
         let mut problem = Problem::new(model.clone(), &DmpcSettings::default()).expect("valid");
         let msg = crate::messages::AgentMessage {
@@ -319,7 +318,9 @@ mod tests {
             velocity: [0.0, 0.0],
             heading: 0.0,
         };
-        let state = State::default();
+        let mut state = State::default();
+        state.wheel_speeds =
+            model.wheel_speeds_for_body_velocity(&nalgebra::Vector3::new(0.3, 0.0, 0.0));
         let obs = Observation {
             id: 1,
             step: 0,
@@ -331,12 +332,18 @@ mod tests {
             obstacles: &[],
         };
         problem.update(&obs);
-        let mut u = vec![0.0; 28];
-        let cost = problem.cost(&u);
-        assert!(problem.breakdown(&u).collision > 0.0);
-        let mut r = Refiner::new(model, 7, 1);
-        assert_eq!(r.refine(&problem, &mut u, cost, (-5.0, 5.0)), (cost, 1));
-        assert!(u.iter().all(|&v| v == 0.0));
+        let mut u = vec![0.2; 28];
+        let before = problem.breakdown(&u);
+        assert!(before.collision > 0.0);
+        let mut r = Refiner::new(model, 7, 3);
+        let (cost, _) = r.refine(&problem, &mut u, before.total(), (-5.0, 5.0));
+        let after = problem.breakdown(&u);
+        assert_eq!(cost, after.total());
+        assert!(cost <= before.total());
+        assert!(
+            after.collision <= before.collision,
+            "{after:?} against {before:?}"
+        );
     }
 
     #[test]
