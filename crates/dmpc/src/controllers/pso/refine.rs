@@ -67,9 +67,9 @@ impl Refiner {
             let m = self.grad.len();
             // Torques on the box's faces that the gradient pushes out stay there (projected
             // Newton): their rows and columns leave the system.
-            for i in 0..m {
+            for (i, &x) in u.iter().enumerate() {
                 let g = self.grad[i];
-                if (u[i] <= lo && g > 0.0) || (u[i] >= hi && g < 0.0) {
+                if (x <= lo && g > 0.0) || (x >= hi && g < 0.0) {
                     self.grad[i] = 0.0;
                     for j in 0..m {
                         self.hess[i * m + j] = 0.0;
@@ -224,10 +224,11 @@ mod tests {
             velocity: [0.5, 0.2],
             heading: 0.3,
         };
-        let mut state = State::default();
-        state.pose = mwmr_model::Pose::new(-0.1, 0.05, 0.1);
-        state.wheel_speeds =
-            model.wheel_speeds_for_body_velocity(&nalgebra::Vector3::new(0.3, 0.0, 0.1));
+        let state = State {
+            pose: mwmr_model::Pose::new(-0.1, 0.05, 0.1),
+            wheel_speeds: model
+                .wheel_speeds_for_body_velocity(&nalgebra::Vector3::new(0.3, 0.0, 0.1)),
+        };
         let obs = Observation {
             id: 1,
             step: 0,
@@ -276,7 +277,8 @@ mod tests {
         let (after_one, evaluations) = one.refine(&problem, &mut u, start, bounds);
         assert!(after_one < 0.5 * start, "{start} → {after_one}");
         assert!((2..=4).contains(&evaluations));
-        assert_eq!(after_one, problem.cost(&u));
+        // The cost returned is the plan's, bit for bit.
+        assert_eq!(after_one.to_bits(), problem.cost(&u).to_bits());
         // More steps approach the minimum SQP-DMPC's solver finds from the same start.
         let mut many = Refiner::new(problem.model().clone(), n, MAX_STEPS_IN_TEST);
         let (floor, _) = many.refine(&problem, &mut u, after_one, bounds);
@@ -318,9 +320,11 @@ mod tests {
             velocity: [0.0, 0.0],
             heading: 0.0,
         };
-        let mut state = State::default();
-        state.wheel_speeds =
-            model.wheel_speeds_for_body_velocity(&nalgebra::Vector3::new(0.3, 0.0, 0.0));
+        let state = State {
+            wheel_speeds: model
+                .wheel_speeds_for_body_velocity(&nalgebra::Vector3::new(0.3, 0.0, 0.0)),
+            ..State::default()
+        };
         let obs = Observation {
             id: 1,
             step: 0,
@@ -338,7 +342,7 @@ mod tests {
         let mut r = Refiner::new(model, 7, 3);
         let (cost, _) = r.refine(&problem, &mut u, before.total(), (-5.0, 5.0));
         let after = problem.breakdown(&u);
-        assert_eq!(cost, after.total());
+        assert_eq!(cost.to_bits(), after.total().to_bits());
         assert!(cost <= before.total());
         assert!(
             after.collision <= before.collision,
