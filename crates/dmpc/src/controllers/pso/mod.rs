@@ -7,8 +7,8 @@
 //!    particles × 5 iterations (the paper: 50 × 5), in the coordinates of
 //!    [`DmpcSettings::pso_basis`] and [`DmpcSettings::pso_blocks`] (the paper: the `4·N_p`
 //!    wheel torques), plus the rate term of [`DmpcSettings::pso_rate_weight`] when set;
-//! 3. where no penalty acts, a Gauss–Newton step polishes the best position
-//!    ([`DmpcSettings::pso_refine_steps`], `refine`);
+//! 3. a Gauss–Newton step polishes the best position ([`DmpcSettings::pso_refine_steps`],
+//!    `refine`), unless a neighbour's plan arrived late;
 //! 4. the plan is the best position (saturated) and its rollout through the prediction model
 //!    (27), so `Plan::states[s] = x*(k+s|k)`.
 //!
@@ -258,7 +258,10 @@ impl Controller for PsoDmpc {
                     cost = c;
                     evaluations += n;
                 }
-                if let Some(refiner) = &mut self.refiner {
+                // A plan polished against late neighbour plans sits on the penalty's edge of
+                // positions that are guesses (docs/paper-map.md, "Faults"): left to the swarm.
+                let late = obs.inbox.iter().any(|m| m.is_stale(obs.step));
+                if let Some(refiner) = self.refiner.as_mut().filter(|_| !late) {
                     let (c, n) = refiner.refine(problem, &mut self.previous, cost, self.bounds);
                     cost = c;
                     evaluations += n;
