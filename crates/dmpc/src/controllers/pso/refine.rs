@@ -215,31 +215,42 @@ mod tests {
     use crate::settings::DmpcSettings;
     use mwmr_model::{RobotParams, State};
 
-    /// A leader moving at 0.3 m/s, 0.1 m behind and turned from a line reference: no penalty.
-    fn leader_problem() -> Problem {
+    /// A leader's problem at step 0: a robot at `pose` moving at body velocity `body`, a line
+    /// reference, and the neighbours' messages `inbox`.
+    fn leader(
+        pose: mwmr_model::Pose,
+        body: [f64; 3],
+        reference: Reference,
+        inbox: &[crate::messages::AgentMessage],
+    ) -> Problem {
         let model = RobotModel::new(RobotParams::default()).expect("paper parameters");
         let mut problem = Problem::new(model.clone(), &DmpcSettings::default()).expect("valid");
-        let reference = Reference::Line {
-            start: [0.0, 0.0],
-            velocity: [0.5, 0.2],
-            heading: 0.3,
-        };
         let state = State {
-            pose: mwmr_model::Pose::new(-0.1, 0.05, 0.1),
-            wheel_speeds: model
-                .wheel_speeds_for_body_velocity(&nalgebra::Vector3::new(0.3, 0.0, 0.1)),
+            pose,
+            wheel_speeds: model.wheel_speeds_for_body_velocity(&nalgebra::Vector3::from(body)),
         };
-        let obs = Observation {
+        problem.update(&Observation {
             id: 1,
             step: 0,
             time: 0.0,
             state: &state,
             offset: [0.0, 0.0],
             reference: Some(&reference),
-            inbox: &[],
+            inbox,
             obstacles: &[],
+        });
+        problem
+    }
+
+    /// A leader moving at 0.3 m/s, 0.1 m behind and turned from a line reference: no penalty.
+    fn leader_problem() -> Problem {
+        let reference = Reference::Line {
+            start: [0.0, 0.0],
+            velocity: [0.5, 0.2],
+            heading: 0.3,
         };
-        problem.update(&obs);
+        let pose = mwmr_model::Pose::new(-0.1, 0.05, 0.1);
+        let mut problem = leader(pose, [0.3, 0.0, 0.1], reference, &[]);
         problem.set_rate_term(50.0, mwmr_model::Torque::new(0.2, -0.1, 0.3, 0.0));
         problem
     }
@@ -305,8 +316,6 @@ mod tests {
     fn a_step_never_raises_the_penalties() {
         // A robot moving at 0.3 m/s towards a neighbour holding still 0.3 m ahead: inside
         // R_coll at every step.
-        let model = RobotModel::new(RobotParams::default()).expect("paper parameters");
-        let mut problem = Problem::new(model.clone(), &DmpcSettings::default()).expect("valid");
         let msg = crate::messages::AgentMessage {
             sender: 2,
             step: 0,
@@ -320,26 +329,12 @@ mod tests {
             velocity: [0.0, 0.0],
             heading: 0.0,
         };
-        let state = State {
-            wheel_speeds: model
-                .wheel_speeds_for_body_velocity(&nalgebra::Vector3::new(0.3, 0.0, 0.0)),
-            ..State::default()
-        };
-        let obs = Observation {
-            id: 1,
-            step: 0,
-            time: 0.0,
-            state: &state,
-            offset: [0.0, 0.0],
-            reference: Some(&reference),
-            inbox: std::slice::from_ref(&msg),
-            obstacles: &[],
-        };
-        problem.update(&obs);
+        let pose = mwmr_model::Pose::zeros();
+        let problem = leader(pose, [0.3, 0.0, 0.0], reference, std::slice::from_ref(&msg));
         let mut u = vec![0.2; 28];
         let before = problem.breakdown(&u);
         assert!(before.collision > 0.0);
-        let mut r = Refiner::new(model, 7, 3);
+        let mut r = Refiner::new(problem.model().clone(), 7, 3);
         let (cost, _) = r.refine(&problem, &mut u, before.total(), (-5.0, 5.0));
         let after = problem.breakdown(&u);
         assert_eq!(cost.to_bits(), after.total().to_bits());
