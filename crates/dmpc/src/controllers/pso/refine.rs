@@ -35,6 +35,8 @@ pub(super) struct Refiner {
     hess: Vec<f64>,
     grad: Vec<f64>,
     trial: Vec<f64>,
+    /// The pose rows of `G_{s,t}`, `t = 0..=s`, for the step `s` being assembled.
+    rows: Vec<Matrix3x4<f64>>,
 }
 
 impl Refiner {
@@ -46,6 +48,7 @@ impl Refiner {
             hess: vec![0.0; m * m],
             grad: vec![0.0; m],
             trial: vec![0.0; m],
+            rows: vec![Matrix3x4::zeros(); horizon],
         }
     }
 
@@ -120,21 +123,21 @@ impl Refiner {
                 self.hess[w * m + w] += rate;
             }
         }
-        let sens = &self.rollout.sens;
-        let pose_rows = |s: usize, t: usize| -> Matrix3x4<f64> {
-            sens[s * n + t].fixed_view::<3, 4>(0, 0).into_owned()
-        };
         for s in 0..n {
+            for (t, row) in self.rows[..=s].iter_mut().enumerate() {
+                *row = self.rollout.sens[s * n + t]
+                    .fixed_view::<3, 4>(0, 0)
+                    .into_owned();
+            }
             let x = &self.rollout.states[s + 1];
             let w: Vector3<f64> = if s + 1 == n { q * (1.0 + terminal) } else { q };
             let we = w.component_mul(&problem.pose_error(&x.pose, s));
-            for t in 0..=s {
-                let gt = pose_rows(s, t);
+            for (t, gt) in self.rows[..=s].iter().enumerate() {
                 add_to(&mut self.grad[4 * t..4 * t + 4], &(gt.transpose() * we));
                 let wg = Matrix3x4::from_fn(|a, b| w[a] * gt[(a, b)]);
                 // The factorization reads the lower triangle only.
-                for t2 in 0..=t {
-                    let block = wg.transpose() * pose_rows(s, t2);
+                for (t2, g2) in self.rows[..=t].iter().enumerate() {
+                    let block = wg.transpose() * g2;
                     add_block(&mut self.hess, m, t, t2, |a, b| block[(a, b)]);
                 }
             }
@@ -291,7 +294,7 @@ mod tests {
         // The cost returned is the plan's, bit for bit.
         assert_eq!(after_one.to_bits(), problem.cost(&u).to_bits());
         // More steps approach the minimum SQP-DMPC's solver finds from the same start.
-        let mut many = Refiner::new(problem.model().clone(), n, MAX_STEPS_IN_TEST);
+        let mut many = Refiner::new(problem.model().clone(), n, super::super::MAX_REFINE_STEPS);
         let (floor, _) = many.refine(&problem, &mut u, after_one, bounds);
         let mut sqp = crate::SqpController::new(
             1,
@@ -303,14 +306,11 @@ mod tests {
         .expect("valid");
         let (best, _, _) = sqp.minimize(&problem, &vec![0.0; 4 * n]);
         let optimum = problem.cost(&best);
-        eprintln!("{start} → {after_one} → {floor}; SQP {optimum}");
         assert!(
             floor <= after_one && floor < 1.05 * optimum,
             "{floor} against SQP's {optimum}"
         );
     }
-
-    const MAX_STEPS_IN_TEST: usize = 20;
 
     #[test]
     fn a_step_never_raises_the_penalties() {
