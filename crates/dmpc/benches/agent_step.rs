@@ -80,7 +80,8 @@ impl LeaderView {
         view
     }
 
-    fn observation(&self, step: u64) -> Observation<'_> {
+    /// The view at `step`; `inbox` lists `self.inbox`.
+    fn observation<'a>(&'a self, step: u64, inbox: &'a [&'a AgentMessage]) -> Observation<'a> {
         Observation {
             id: 1,
             step,
@@ -88,7 +89,7 @@ impl LeaderView {
             state: &self.state,
             offset: OFFSETS[0],
             reference: Some(&self.reference),
-            inbox: &self.inbox,
+            inbox,
             obstacles: &self.obstacles,
         }
     }
@@ -116,11 +117,12 @@ fn bench_agent(c: &mut Criterion, name: &str, view: &LeaderView) {
         dmpc.integrator,
         dmpc.horizon,
     );
+    let inbox: Vec<&AgentMessage> = view.inbox.iter().collect();
     let mut step = 10u64;
     c.bench_function(name, |b| {
         b.iter(|| {
             step += 1;
-            black_box(agent.step(black_box(&view.observation(step))))
+            black_box(agent.step(black_box(&view.observation(step, &inbox))))
         })
     });
 }
@@ -146,7 +148,8 @@ fn parts(c: &mut Criterion) {
         b.iter(|| model.predict(black_box(&view.state), black_box(&u), dmpc_integrator()))
     });
     let mut problem = mwmr_dmpc::Problem::new(model, &DmpcSettings::default()).expect("valid");
-    problem.update(&view.observation(10));
+    let inbox: Vec<&AgentMessage> = view.inbox.iter().collect();
+    problem.update(&view.observation(10, &inbox));
     let x: Vec<f64> = (0..28).map(|i| ((i * 7) % 11) as f64 - 5.0).collect();
     c.bench_function("problem_cost", |b| b.iter(|| problem.cost(black_box(&x))));
 }

@@ -23,7 +23,8 @@ fn bench(c: &mut Criterion) {
     // A follower near obstacle 1 with three neighbours (case 2 of the gap study).
     let cases = gap_problems::cases(&model, dmpc.horizon, 20, 2024);
     let case = &cases[1];
-    let obs = case.observation();
+    let inbox = case.inbox_refs();
+    let obs = case.observation(&inbox);
     let mut plan = Plan::default();
 
     let single = SqpSettings {

@@ -66,7 +66,7 @@ impl Controller for Recorder {
                 state: *obs.state,
                 offset: obs.offset,
                 reference: obs.reference.cloned(),
-                inbox: obs.inbox.to_vec(),
+                inbox: obs.inbox.iter().map(|&m| m.clone()).collect(),
                 obstacles: obs.obstacles.to_vec(),
             };
             if let Ok(mut v) = self.sink.lock() {
@@ -164,7 +164,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut pso_us = Vec::new();
     let mut fallbacks = 0;
     for (c, case) in cases.iter().enumerate() {
-        let obs = case.observation();
+        let inbox = case.inbox_refs();
+        let obs = case.observation(&inbox);
         let mut problem = Problem::new(model.clone(), &dmpc)?;
         problem.update(&obs);
 
@@ -333,7 +334,8 @@ fn sqp_only(
     );
     println!("|---|---|---|---|---|---|---|---|---|---|");
     for (c, case) in cases.iter().enumerate() {
-        let obs = case.observation();
+        let inbox = case.inbox_refs();
+        let obs = case.observation(&inbox);
         let mut problem = Problem::new(model.clone(), dmpc)?;
         problem.update(&obs);
         let mut row = [Acc::default(), Acc::default(), Acc::default()];

@@ -189,7 +189,7 @@ impl Controller for Logger {
     fn solve(&mut self, obs: &Observation<'_>, plan: &mut Plan) -> SolveStats {
         let mut log = self.log.lock().expect("not poisoned");
         for m in obs.inbox {
-            log.push((obs.step, m.clone()));
+            log.push((obs.step, (*m).clone()));
         }
         drop(log);
         self.inner.solve(obs, plan)

@@ -32,7 +32,7 @@ pub struct Observation<'a> {
     pub reference: Option<&'a Reference>,
     /// Messages received from robots within `R_det`, sent at step `k − 1` (at `k = 0`: the
     /// neighbours' initial announcements).
-    pub inbox: &'a [AgentMessage],
+    pub inbox: &'a [&'a AgentMessage],
     /// The known static obstacles.
     pub obstacles: &'a [Obstacle],
 }

@@ -148,9 +148,10 @@ impl AgentMessage {
 
 /// The message of `inbox` whose reference estimate is fewest hops from the leader (the first
 /// such in inbox order), if any carries one.
-pub fn best_reference(inbox: &[AgentMessage]) -> Option<&AgentMessage> {
+pub fn best_reference<'a>(inbox: &[&'a AgentMessage]) -> Option<&'a AgentMessage> {
     inbox
         .iter()
+        .copied()
         .filter(|m| !m.reference.is_empty())
         .min_by_key(|m| m.hops)
 }

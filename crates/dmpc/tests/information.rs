@@ -36,7 +36,7 @@ impl Controller for Recorder {
         self.log.lock().expect("not poisoned").push(Seen {
             step: obs.step,
             state: *obs.state,
-            inbox: obs.inbox.to_vec(),
+            inbox: obs.inbox.iter().map(|&m| m.clone()).collect(),
             plan: plan.clone(),
             has_reference: obs.reference.is_some(),
         });
@@ -179,9 +179,10 @@ fn a_solve_is_a_function_of_the_own_observation_only() {
     let mut plan = Plan::default();
     let reference = s.reference.as_ref().expect("the leader's reference");
     for seen in &logs[0] {
+        let inbox: Vec<&AgentMessage> = seen.inbox.iter().collect();
         let obs = Observation {
             time: seen.step as f64 * s.robot.sample_time,
-            inbox: &seen.inbox,
+            inbox: &inbox,
             ..lone_leader_observation(seen.step, &seen.state, reference, &[])
         };
         c.solve(&obs, &mut plan);

@@ -57,7 +57,7 @@ fn nan_neighbour_message_falls_back_to_the_shifted_previous_solution() {
         ..Default::default()
     };
     let mut o = lone_leader_observation(1, &state, &r, &[]);
-    let inbox = [msg];
+    let inbox = [&msg];
     o.inbox = &inbox;
     let stats = sqp.solve(&o, &mut plan);
     assert_eq!(stats.status, SolveStatus::Fallback);

@@ -20,7 +20,7 @@ fn damping_shortens_the_oscillating_tail_at_the_same_cost() {
     let (mut damped_total, mut plain_total) = (0, 0);
     for case in &cases {
         let mut problem = Problem::new(model.clone(), &dmpc).expect("valid");
-        problem.update(&case.observation());
+        problem.update(&case.observation(&case.inbox_refs()));
         let start = vec![0.0; problem.dim()];
         let run = |damping: bool| {
             let settings = SqpSettings::default();

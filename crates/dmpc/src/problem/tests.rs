@@ -57,7 +57,7 @@ fn leader_gain_weights_the_reference_in_eq_31() {
         state: &state,
         offset: [0.0, 0.0],
         reference: Some(&reference),
-        inbox: std::slice::from_ref(&msg),
+        inbox: &[&msg],
         obstacles: &[],
     };
     for d in [1.0, 10.0] {
@@ -100,7 +100,7 @@ fn desired_state_is_eq_31_average() {
         state: &state,
         offset: [0.0, 1.0],
         reference: Some(&reference),
-        inbox: std::slice::from_ref(&msg),
+        inbox: &[&msg],
         obstacles: &[],
     };
     p.update(&obs);
@@ -238,6 +238,7 @@ fn skipped_penalties_match_the_full_sum() {
         message(3, -0.6, 0.0),
         message(4, 5.0, 5.0),
     ];
+    let inbox: Vec<&AgentMessage> = inbox.iter().collect();
     let obs = Observation {
         id: 1,
         step: 0,
@@ -390,7 +391,7 @@ fn translation_drift_follower_target_anchored_by_relayed_reference() {
         state: &state,
         offset: [0.0, 0.0],
         reference: None,
-        inbox: std::slice::from_ref(&msg),
+        inbox: &[&msg],
         obstacles: &[],
     };
     let model = RobotModel::new(RobotParams::default()).expect("valid");
@@ -444,7 +445,7 @@ fn heading_spin_neighbour_planned_rotation_is_not_a_target_with_hold() {
         state: &state,
         offset: [0.0, 0.0],
         reference: None,
-        inbox: std::slice::from_ref(&msg),
+        inbox: &[&msg],
         obstacles: &[],
     };
     let model = RobotModel::new(RobotParams::default()).expect("valid");

@@ -29,7 +29,7 @@ pub struct AgentInput<'a> {
     /// The robot's own sampled (measured) state `x_i(k)`.
     pub state: &'a State,
     /// The messages it holds (the freshest of each sender heard, sender order).
-    pub inbox: &'a [AgentMessage],
+    pub inbox: &'a [&'a AgentMessage],
     /// The other robots within `R_det`, at their sensed positions, by index order.
     pub sensed: &'a [SensedRobot],
 }
@@ -200,9 +200,11 @@ impl RobotAgent {
         self.last_sensed.clear();
         self.last_sensed.extend_from_slice(input.sensed);
         self.last_step = Some(input.step);
+        // Only with stale messages (a faulty network): the re-anchored copies, and their list.
+        let reanchored: Vec<&AgentMessage>;
         let mut inbox = input.inbox;
         if self.reanchor && inbox.iter().any(|m| m.is_stale(input.step)) {
-            refill_inbox(&mut self.reanchored, input.inbox);
+            refill_inbox(&mut self.reanchored, input.inbox.iter().copied());
             for m in &mut self.reanchored {
                 if let Some(s) = input.sensed.iter().find(|s| s.id == m.sender)
                     && m.is_stale(input.step)
@@ -210,7 +212,8 @@ impl RobotAgent {
                     m.reanchor(input.step, s.position);
                 }
             }
-            inbox = &self.reanchored;
+            reanchored = self.reanchored.iter().collect();
+            inbox = &reanchored;
         }
         let obs = Observation {
             id: self.agent.id(),

@@ -23,7 +23,7 @@ use crate::controllers::pid::PidController;
 use crate::controllers::pso::PsoDmpc;
 use crate::controllers::sqp::SqpController;
 use crate::error::DmpcError;
-use crate::messages::{AgentMessage, RobotId, refill_inbox};
+use crate::messages::{AgentMessage, RobotId};
 use crate::neighbours::NeighbourGrid;
 use crate::seed::plant_seed;
 use crate::settings::ControllerKind;
@@ -165,6 +165,9 @@ struct Robot {
     sample: State,
     noise: [f64; 3],
     next: State,
+    /// The senders it heard (indices), whose outboxes it reads: the perfect network.
+    heard: Vec<usize>,
+    /// What it holds through a faulty network (copies).
     inbox: Vec<AgentMessage>,
     outbox: Option<AgentMessage>,
     sensed: Vec<SensedRobot>,
@@ -261,6 +264,7 @@ fn world_loop(
             sample: state,
             noise: [0.0; 3],
             next: state,
+            heard: Vec::new(),
             inbox: Vec::new(),
             outbox: None,
             sensed: Vec::new(),
@@ -380,13 +384,32 @@ fn world_loop(
             break;
         }
 
+        // Every inbox as one list of borrowed messages: the perfect network's point to the
+        // senders' outboxes (nothing copied), a faulty one's to the copies it delivered.
+        let faulty = network.is_some();
+        let total = robots
+            .iter()
+            .map(|r| if faulty { r.inbox.len() } else { r.heard.len() })
+            .sum();
+        let mut held: Vec<&AgentMessage> = Vec::with_capacity(total);
+        let mut spans = Vec::with_capacity(m);
+        for r in &robots {
+            let start = held.len();
+            if faulty {
+                held.extend(r.inbox.iter());
+            } else {
+                held.extend(r.heard.iter().filter_map(|&j| robots[j].outbox.as_ref()));
+            }
+            spans.push(start..held.len());
+        }
         let inputs: Vec<Option<AgentInput<'_>>> = robots
             .iter()
-            .map(|r| {
+            .zip(&spans)
+            .map(|(r, span)| {
                 (!r.fault.mute).then_some(AgentInput {
                     step: k as u64,
                     state: &r.sample,
-                    inbox: &r.inbox,
+                    inbox: &held[span.clone()],
                     sensed: &r.sensed,
                 })
             })
@@ -394,11 +417,12 @@ fn world_loop(
         fleet.step(&inputs, &mut replies)?;
         drop(inputs);
         record.message_age.push(
-            robots
+            spans
                 .iter()
-                .map(|r| oldest_age(&r.inbox, k as u64))
+                .map(|span| oldest_age(&held[span.clone()], k as u64))
                 .collect(),
         );
+        drop(held);
         for (r, reply) in robots.iter_mut().zip(replies.iter_mut()) {
             match reply.take() {
                 Some(reply) => {
@@ -524,7 +548,7 @@ fn exchange(
 }
 
 /// The age in steps of the oldest message in `inbox` read at step `now` (0 for none).
-fn oldest_age(inbox: &[AgentMessage], now: u64) -> u32 {
+fn oldest_age(inbox: &[&AgentMessage], now: u64) -> u32 {
     inbox
         .iter()
         .map(|m| (now + 1).saturating_sub(m.step).min(u64::from(u32::MAX)) as u32)
@@ -532,26 +556,15 @@ fn oldest_age(inbox: &[AgentMessage], now: u64) -> u32 {
         .unwrap_or(0)
 }
 
-/// Fills every robot's inbox with its neighbours' outboxes (neighbours in index order), robots
-/// in parallel (at 1,000 robots this copies ~60 MB a step); returns the number of transmissions.
+/// Makes every robot hear its neighbours that sent something (in index order), read from
+/// their outboxes at the next step; returns the number of transmissions.
 fn deliver(robots: &mut [Robot], adjacency: &[Vec<usize>]) -> u64 {
-    let mut inboxes: Vec<Vec<AgentMessage>> = robots
-        .iter_mut()
-        .map(|r| std::mem::take(&mut r.inbox))
-        .collect();
-    let senders: &[Robot] = robots;
-    inboxes.par_iter_mut().enumerate().for_each(|(i, inbox)| {
-        refill_inbox(
-            inbox,
-            adjacency[i]
-                .iter()
-                .filter_map(|&j| senders[j].outbox.as_ref()),
-        );
-    });
+    let sent: Vec<bool> = robots.iter().map(|r| r.outbox.is_some()).collect();
     let mut n = 0;
-    for (r, inbox) in robots.iter_mut().zip(inboxes) {
-        n += inbox.len() as u64;
-        r.inbox = inbox;
+    for (r, adj) in robots.iter_mut().zip(adjacency) {
+        r.heard.clear();
+        r.heard.extend(adj.iter().copied().filter(|&j| sent[j]));
+        n += r.heard.len() as u64;
     }
     n
 }

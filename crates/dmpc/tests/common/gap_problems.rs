@@ -40,8 +40,13 @@ pub struct Case {
 }
 
 impl Case {
-    /// The observation of this case.
-    pub fn observation(&self) -> mwmr_dmpc::Observation<'_> {
+    /// The inbox as the observation lists it.
+    pub fn inbox_refs(&self) -> Vec<&AgentMessage> {
+        self.inbox.iter().collect()
+    }
+
+    /// The observation of this case, `inbox` being [`Self::inbox_refs`].
+    pub fn observation<'a>(&'a self, inbox: &'a [&'a AgentMessage]) -> mwmr_dmpc::Observation<'a> {
         mwmr_dmpc::Observation {
             id: self.id,
             step: self.step,
@@ -49,7 +54,7 @@ impl Case {
             state: &self.state,
             offset: self.offset,
             reference: self.reference.as_ref(),
-            inbox: &self.inbox,
+            inbox,
             obstacles: &self.obstacles,
         }
     }

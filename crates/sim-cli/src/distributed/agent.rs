@@ -223,7 +223,10 @@ pub fn run_agent(a: &AgentArgs) -> Result<(), AgentFailure> {
             }
             Some(ToAgent::Step(s)) => {
                 let reply = match &mut agent {
-                    Some(agent) => agent.answer(&scenario, &as_input(&s)),
+                    Some(agent) => {
+                        let inbox: Vec<&AgentMessage> = s.inbox.iter().collect();
+                        agent.answer(&scenario, &as_input(&s, &inbox))
+                    }
                     None => echo_reply(&mut echo, &s),
                 };
                 send(&FromAgent::Reply {
@@ -243,12 +246,12 @@ pub fn run_agent(a: &AgentArgs) -> Result<(), AgentFailure> {
     }
 }
 
-/// The borrowed view the controller library reads.
-fn as_input(s: &StepInput) -> AgentInput<'_> {
+/// The borrowed view the controller library reads (`inbox` lists `s.inbox`).
+fn as_input<'a>(s: &'a StepInput, inbox: &'a [&'a AgentMessage]) -> AgentInput<'a> {
     AgentInput {
         step: s.step,
         state: &s.state,
-        inbox: &s.inbox,
+        inbox,
         sensed: &s.sensed,
     }
 }

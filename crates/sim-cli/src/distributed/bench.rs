@@ -228,6 +228,7 @@ fn round_trip(
         .map(|b| serde_json::to_vec(b).map_or(0, |v| v.len()))
         .sum::<usize>()
         + n * serde_json::to_vec(&message(0)).map_or(0, |v| v.len());
+    let inbox_refs: Vec<Vec<&AgentMessage>> = inboxes.iter().map(|b| b.iter().collect()).collect();
     let mut replies = vec![None; n];
     for k in 0..steps + 10 {
         let inputs: Vec<Option<AgentInput<'_>>> = (0..n)
@@ -235,7 +236,7 @@ fn round_trip(
                 Some(AgentInput {
                     step: k as u64,
                     state: &states[i],
-                    inbox: &inboxes[i],
+                    inbox: &inbox_refs[i],
                     sensed: &sensed[i],
                 })
             })

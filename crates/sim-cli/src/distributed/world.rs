@@ -484,7 +484,7 @@ impl Fleet for ZenohFleet {
             let message = ToAgent::Step(StepInput {
                 step: input.step,
                 state: *input.state,
-                inbox: input.inbox.to_vec(),
+                inbox: input.inbox.iter().map(|&m| m.clone()).collect(),
                 sensed: input.sensed.to_vec(),
             });
             self.put(i, &message).map_err(transport)?;

@@ -224,7 +224,7 @@ mod tests {
         pose: mwmr_model::Pose,
         body: [f64; 3],
         reference: Reference,
-        inbox: &[crate::messages::AgentMessage],
+        inbox: &[&crate::messages::AgentMessage],
     ) -> Problem {
         let model = RobotModel::new(RobotParams::default()).expect("paper parameters");
         let mut problem = Problem::new(model.clone(), &DmpcSettings::default()).expect("valid");
@@ -330,7 +330,7 @@ mod tests {
             heading: 0.0,
         };
         let pose = mwmr_model::Pose::zeros();
-        let problem = leader(pose, [0.3, 0.0, 0.0], reference, std::slice::from_ref(&msg));
+        let problem = leader(pose, [0.3, 0.0, 0.0], reference, &[&msg]);
         let mut u = vec![0.2; 28];
         let before = problem.breakdown(&u);
         assert!(before.collision > 0.0);
