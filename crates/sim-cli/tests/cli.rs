@@ -274,7 +274,19 @@ fn compare_shows_the_papers_table() {
 #[test]
 fn ctrl_c_stops_the_run_and_writes_nothing() {
     let dir = scratch("sigint");
-    let p = root().join("scenarios/example3.toml");
+    // A run far longer than the wait below (64 robots, 10 min simulated).
+    let p = scratch("sigint-scenario.toml");
+    let made = bin()
+        .args(["generate", "--formation", "grid", "--robots", "64"])
+        .args([
+            "--duration",
+            "600",
+            "--out",
+            p.to_str().expect("utf-8 path"),
+        ])
+        .output()
+        .expect("generate");
+    assert!(made.status.success(), "{}", text(&made.stderr));
     let child = bin()
         .args([
             "run",

@@ -147,6 +147,11 @@ pub struct DmpcSettings {
     /// it lowers the cost; `0`: the paper (the swarm's best as it is), at most 20, default 1
     /// (docs/paper-map.md, "PSO search space").
     pub pso_refine_steps: usize,
+    /// PSO-DMPC only: the polish's steps on a cold solve (no previous plan: a run's first
+    /// step), where a step the line search cannot use is retried with Levenberg–Marquardt
+    /// damping; `0`: as a warm solve, at most 20, default 20 (docs/paper-map.md, "PSO search
+    /// space").
+    pub pso_cold_refine_steps: usize,
     /// A neighbour whose freshest message is older than this many steps is no longer a
     /// formation neighbour (only with network faults; docs/scenarios.md, `[network]`). Default 10.
     pub message_timeout_steps: u32,
@@ -197,6 +202,7 @@ impl Default for DmpcSettings {
             pso_line_search: true,
             pso_rate_weight: 0.0,
             pso_refine_steps: 1,
+            pso_cold_refine_steps: 20,
             message_timeout_steps: 10,
             reanchor_stale_plans: true,
         }

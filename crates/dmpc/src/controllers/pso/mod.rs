@@ -97,8 +97,11 @@ impl PsoDmpc {
     /// let stats = c.solve(&obs, &mut plan);
     /// assert_eq!(plan.controls.len(), 7);
     /// assert_eq!(plan.states.len(), 8);
-    /// // PsoOptions::default(): the paper's 50 × 5, then the polish's few evaluations
-    /// assert!((250..260).contains(&stats.evaluations));
+    /// // PsoOptions::default(): the paper's 50 × 5, then the polish: on this first (cold) solve
+    /// // up to 20 steps, on the next (warm) one the line search and one step
+    /// assert!((252..=471).contains(&stats.evaluations));
+    /// let stats = c.solve(&Observation { step: 1, ..obs }, &mut plan);
+    /// assert!((254..=259).contains(&stats.evaluations));
     /// # Ok::<(), Box<dyn std::error::Error>>(())
     /// ```
     pub fn new(
@@ -146,9 +149,20 @@ impl PsoDmpc {
             dmpc.pso_refine_steps <= MAX_REFINE_STEPS,
             "at most 20 steps",
         )?;
+        check(
+            "dmpc.pso_cold_refine_steps",
+            dmpc.pso_cold_refine_steps <= MAX_REFINE_STEPS,
+            "at most 20 steps",
+        )?;
         problem.set_penalty_smoothing(w);
-        let refiner = (dmpc.pso_refine_steps > 0)
-            .then(|| Refiner::new(problem.model().clone(), dmpc.horizon, dmpc.pso_refine_steps));
+        let refiner = (dmpc.pso_refine_steps > 0 || dmpc.pso_cold_refine_steps > 0).then(|| {
+            Refiner::new(
+                problem.model().clone(),
+                dmpc.horizon,
+                dmpc.pso_refine_steps,
+                dmpc.pso_cold_refine_steps,
+            )
+        });
         let dim = problem.dim();
         let basis = Basis::new(dmpc);
         let zdim = basis.dim();
@@ -205,6 +219,7 @@ impl Controller for PsoDmpc {
             self.problem.set_rate_term(self.rate_weight, last);
         }
         let seed = pso_solve_seed(self.seed, self.id, obs.step);
+        let cold = !self.has_previous;
         let use_warm = self.warm_start && self.has_previous;
         if self.has_previous {
             shift_controls(&self.previous, &mut self.shifted);
@@ -262,7 +277,8 @@ impl Controller for PsoDmpc {
                 // positions that are guesses (docs/paper-map.md, "Faults"): left to the swarm.
                 let late = obs.inbox.iter().any(|m| m.is_stale(obs.step));
                 if let Some(refiner) = self.refiner.as_mut().filter(|_| !late) {
-                    let (c, n) = refiner.refine(problem, &mut self.previous, cost, self.bounds);
+                    let (c, n) =
+                        refiner.refine(problem, &mut self.previous, cost, self.bounds, cold);
                     cost = c;
                     evaluations += n;
                 }

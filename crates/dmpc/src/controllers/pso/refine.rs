@@ -11,11 +11,15 @@
 //! ```
 //!
 //! then tries `u + α δ` clipped into the torque box for `α = 1, ½, …, 1/16` and keeps the first
-//! that lowers the swarm's cost without raising its penalties. The penalties stay out of the
+//! that lowers the swarm's cost without raising its penalties. On a cold solve (no previous plan),
+//! far from the plan that the rollout's linearization describes, a step none of whose lengths
+//! pays is retried as `(H + λ h̄ I) δ = −g` (Levenberg–Marquardt, `h̄` the mean of `H`'s
+//! diagonal) for `λ = 10⁻³ … 10²`, and up to [`DmpcSettings::pso_cold_refine_steps`] steps run. The penalties stay out of the
 //! model: their cliffs `K (R − d)`, K = 10⁷, are what a quadratic model cannot follow, and
 //! polished plans pressed against them tracked 2–3× worse in Example 3 (docs/paper-map.md).
 //!
 //! [`DmpcSettings::pso_refine_steps`]: crate::settings::DmpcSettings::pso_refine_steps
+//! [`DmpcSettings::pso_cold_refine_steps`]: crate::settings::DmpcSettings::pso_cold_refine_steps
 
 use crate::controllers::sqp::Rollout;
 use crate::problem::{CostBreakdown, Problem, Weights};
@@ -26,45 +30,62 @@ use nalgebra::{Matrix3x4, Vector3, Vector4};
 /// heading and kinks where a wheel's friction changes sign, so the full step can overshoot.
 const STEP_LENGTHS: [f64; 5] = [1.0, 0.5, 0.25, 0.125, 0.0625];
 
+/// The Levenberg–Marquardt dampings `λ` tried on a cold solve, in units of `H`'s mean diagonal.
+const DAMPINGS: [f64; 6] = [1e-3, 1e-2, 1e-1, 1.0, 10.0, 100.0];
+
 /// Buffers of the polish, sized once for the horizon.
 #[derive(Clone, Debug)]
 pub(super) struct Refiner {
     rollout: Rollout,
+    /// Steps on a warm and on a cold solve.
     steps: usize,
+    cold_steps: usize,
     /// `H`, row-major `4N_p × 4N_p`, factored in place.
     hess: Vec<f64>,
     grad: Vec<f64>,
+    /// `H` and `g` as assembled, for the damped retries.
+    hess0: Vec<f64>,
+    grad0: Vec<f64>,
     trial: Vec<f64>,
     /// The pose rows of `G_{s,t}`, `t = 0..=s`, for the step `s` being assembled.
     rows: Vec<Matrix3x4<f64>>,
 }
 
 impl Refiner {
-    pub(super) fn new(model: RobotModel, horizon: usize, steps: usize) -> Self {
+    pub(super) fn new(model: RobotModel, horizon: usize, steps: usize, cold_steps: usize) -> Self {
         let m = 4 * horizon;
         Self {
             rollout: Rollout::new(model, horizon),
             steps,
+            cold_steps,
             hess: vec![0.0; m * m],
             grad: vec![0.0; m],
+            hess0: vec![0.0; m * m],
+            grad0: vec![0.0; m],
             trial: vec![0.0; m],
             rows: vec![Matrix3x4::zeros(); horizon],
         }
     }
 
-    /// Polishes `u` (in the torque box `[lo, hi]`, cost `cost`) in place; returns its cost and
-    /// the cost evaluations made.
+    /// Polishes `u` (in the torque box `[lo, hi]`, cost `cost`) in place, with the cold solve's
+    /// steps and damping when `cold`; returns its cost and the cost evaluations made.
     pub(super) fn refine(
         &mut self,
         problem: &Problem,
         u: &mut [f64],
         mut cost: f64,
         (lo, hi): (f64, f64),
+        cold: bool,
     ) -> (f64, usize) {
         let penalty = |b: &CostBreakdown| b.collision + b.obstacle;
         let start = penalty(&problem.breakdown(u));
         let mut evaluations = 1;
-        for _ in 0..self.steps {
+        let (steps, damped) = if cold && self.cold_steps > 0 {
+            (self.cold_steps, true)
+        } else {
+            (self.steps, false)
+        };
+        for _ in 0..steps {
             self.rollout.linearize(problem, u);
             self.assemble(problem, u);
             let m = self.grad.len();
@@ -81,6 +102,10 @@ impl Refiner {
                     self.hess[i * m + i] = 1.0;
                 }
             }
+            if damped {
+                self.hess0.copy_from_slice(&self.hess);
+                self.grad0.copy_from_slice(&self.grad);
+            }
             if !cholesky_solve(&mut self.hess, &mut self.grad, m) {
                 break;
             }
@@ -96,6 +121,30 @@ impl Refiner {
                     u.copy_from_slice(&self.trial);
                     improved = true;
                     break;
+                }
+            }
+            if !improved && damped {
+                let scale = (0..m).map(|i| self.hess0[i * m + i]).sum::<f64>() / m as f64;
+                for lambda in DAMPINGS {
+                    self.hess.copy_from_slice(&self.hess0);
+                    self.grad.copy_from_slice(&self.grad0);
+                    for i in 0..m {
+                        self.hess[i * m + i] += lambda * scale;
+                    }
+                    if !cholesky_solve(&mut self.hess, &mut self.grad, m) {
+                        continue;
+                    }
+                    for ((t, &x), &d) in self.trial.iter_mut().zip(u.iter()).zip(&self.grad) {
+                        *t = (x - d).clamp(lo, hi);
+                    }
+                    let b = problem.breakdown(&self.trial);
+                    evaluations += 1;
+                    if b.total() < cost && penalty(&b) <= start {
+                        cost = b.total();
+                        u.copy_from_slice(&self.trial);
+                        improved = true;
+                        break;
+                    }
                 }
             }
             if !improved {
@@ -263,7 +312,7 @@ mod tests {
         let problem = leader_problem();
         let n = problem.horizon();
         let u: Vec<f64> = (0..4 * n).map(|i| 0.4 * ((i as f64) * 0.7).sin()).collect();
-        let mut r = Refiner::new(problem.model().clone(), n, 1);
+        let mut r = Refiner::new(problem.model().clone(), n, 1, 0);
         r.rollout.linearize(&problem, &u);
         r.assemble(&problem, &u);
         let h = 1e-6;
@@ -287,15 +336,20 @@ mod tests {
         let bounds = (-5.0, 5.0);
         let mut u = vec![0.0; 4 * n];
         let start = problem.cost(&u);
-        let mut one = Refiner::new(problem.model().clone(), n, 1);
-        let (after_one, evaluations) = one.refine(&problem, &mut u, start, bounds);
+        let mut one = Refiner::new(problem.model().clone(), n, 1, 0);
+        let (after_one, evaluations) = one.refine(&problem, &mut u, start, bounds, false);
         assert!(after_one < 0.5 * start, "{start} → {after_one}");
         assert!((2..=4).contains(&evaluations));
         // The cost returned is the plan's, bit for bit.
         assert_eq!(after_one.to_bits(), problem.cost(&u).to_bits());
         // More steps approach the minimum SQP-DMPC's solver finds from the same start.
-        let mut many = Refiner::new(problem.model().clone(), n, super::super::MAX_REFINE_STEPS);
-        let (floor, _) = many.refine(&problem, &mut u, after_one, bounds);
+        let mut many = Refiner::new(
+            problem.model().clone(),
+            n,
+            super::super::MAX_REFINE_STEPS,
+            0,
+        );
+        let (floor, _) = many.refine(&problem, &mut u, after_one, bounds, false);
         let mut sqp = crate::SqpController::new(
             1,
             problem.model().clone(),
@@ -331,18 +385,58 @@ mod tests {
         };
         let pose = mwmr_model::Pose::zeros();
         let problem = leader(pose, [0.3, 0.0, 0.0], reference, &[&msg]);
-        let mut u = vec![0.2; 28];
-        let before = problem.breakdown(&u);
-        assert!(before.collision > 0.0);
-        let mut r = Refiner::new(problem.model().clone(), 7, 3);
-        let (cost, _) = r.refine(&problem, &mut u, before.total(), (-5.0, 5.0));
-        let after = problem.breakdown(&u);
-        assert_eq!(cost.to_bits(), after.total().to_bits());
-        assert!(cost <= before.total());
-        assert!(
-            after.collision <= before.collision,
-            "{after:?} against {before:?}"
-        );
+        for cold in [false, true] {
+            let mut u = vec![0.2; 28];
+            let before = problem.breakdown(&u);
+            assert!(before.collision > 0.0);
+            let mut r = Refiner::new(problem.model().clone(), 7, 3, 20);
+            let (cost, _) = r.refine(&problem, &mut u, before.total(), (-5.0, 5.0), cold);
+            let after = problem.breakdown(&u);
+            assert_eq!(cost.to_bits(), after.total().to_bits());
+            assert!(cost <= before.total());
+            assert!(
+                after.collision <= before.collision,
+                "cold {cold}: {after:?} against {before:?}"
+            );
+        }
+    }
+
+    /// A leader at rest 1.5 m behind and 1 m beside a line reference, turned 1.2 rad from it:
+    /// the rollout's linearization at the start describes no full step.
+    fn far_leader_problem() -> Problem {
+        let reference = Reference::Line {
+            start: [1.5, 1.0],
+            velocity: [0.5, 0.0],
+            heading: 1.2,
+        };
+        leader(mwmr_model::Pose::zeros(), [0.0, 0.0, 0.0], reference, &[])
+    }
+
+    #[test]
+    fn on_a_cold_solve_damping_goes_on_where_the_line_search_stalls() {
+        let problem = far_leader_problem();
+        let n = problem.horizon();
+        let bounds = (-5.0, 5.0);
+        let start: Vec<f64> = (0..4 * n).map(|i| 4.0 * ((i as f64) * 1.3).sin()).collect();
+        let run = |cold: bool| {
+            let mut u = start.clone();
+            let mut r = Refiner::new(problem.model().clone(), n, 20, 20);
+            let cost = problem.cost(&u);
+            r.refine(&problem, &mut u, cost, bounds, cold).0
+        };
+        let (undamped, damped) = (run(false), run(true));
+        let mut sqp = crate::SqpController::new(
+            1,
+            problem.model().clone(),
+            &DmpcSettings::default(),
+            &crate::SqpSettings::default(),
+            1,
+        )
+        .expect("valid");
+        let (best, _, _) = sqp.minimize(&problem, &start);
+        let optimum = problem.cost(&best);
+        assert!(damped < undamped, "{damped} against {undamped}");
+        assert!(damped < 1.05 * optimum, "{damped} against SQP's {optimum}");
     }
 
     #[test]

@@ -50,6 +50,7 @@ impl Preset {
                 d.pso_line_search = false;
                 d.pso_rate_weight = 0.0;
                 d.pso_refine_steps = 0;
+                d.pso_cold_refine_steps = 0;
                 scenario.pso.particles = 50;
                 scenario.pso.gbest_update = GbestUpdate::Sequential;
                 scenario.pso.parallel = false;

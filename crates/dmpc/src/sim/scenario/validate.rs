@@ -106,15 +106,19 @@ impl Scenario {
         non_negative("dmpc.pso_feedback_slide", d.pso_feedback_slide)?;
         non_negative("dmpc.pso_penalty_smoothing", d.pso_penalty_smoothing)?;
         non_negative("dmpc.pso_rate_weight", d.pso_rate_weight)?;
-        if d.pso_refine_steps > crate::controllers::pso::MAX_REFINE_STEPS {
-            return Err(ScenarioError::at_field(
-                "dmpc.pso_refine_steps",
-                format!(
-                    "at most {} Gauss–Newton steps, found {}",
-                    crate::controllers::pso::MAX_REFINE_STEPS,
-                    d.pso_refine_steps
-                ),
-            ));
+        for (field, steps) in [
+            ("dmpc.pso_refine_steps", d.pso_refine_steps),
+            ("dmpc.pso_cold_refine_steps", d.pso_cold_refine_steps),
+        ] {
+            if steps > crate::controllers::pso::MAX_REFINE_STEPS {
+                return Err(ScenarioError::at_field(
+                    field,
+                    format!(
+                        "at most {} Gauss–Newton steps, found {steps}",
+                        crate::controllers::pso::MAX_REFINE_STEPS,
+                    ),
+                ));
+            }
         }
         non_negative("dmpc.terminal_weight", d.terminal_weight)?;
         positive("dmpc.detection_range", d.detection_range)?;
