@@ -1,6 +1,7 @@
 //! The scenario family of `scenarios/family/` (written by `scripts/family`): every file loads and
-//! validates, and a short run of the 4 × 4 grid keeps the headings, the case whose headings spun
-//! full turns while a neighbour's planned rotation was a target in (31).
+//! validates; a short run of the 4 × 4 grid keeps the headings, the case whose headings spun
+//! full turns while a neighbour's planned rotation was a target in (31); and short runs of seven
+//! shapes meet the PSO-DMPC targets against SQP-DMPC on the same runs.
 
 mod common;
 
@@ -65,4 +66,49 @@ fn heading_spin_grid_of_16_keeps_its_headings() {
         relayed < 0.6,
         "max |e_θ| {relayed} rad with the relay and the paper's (31)"
     );
+}
+
+/// The targets against SQP-DMPC on the same short run: RMS x, y ≤ 1.5 × SQP + 0.02 m,
+/// RMS θ ≤ max(2 × SQP, 0.05 rad), no violation, mean |Δτ| ≤ 2 × SQP + 0.02 N·m.
+#[test]
+fn family_shapes_on_short_runs_track_as_sqp_dmpc_does() {
+    for name in [
+        "grid-4-1m-line",
+        "line-4-1m-line",
+        "wedge-4-2m-line",
+        "circle-4-1m-line",
+        "wedge-16-1.5m-obstacles",
+        "grid-16-1.5m-path",
+        "wedge-16-1.5m-moving",
+    ] {
+        let mut s = load_scenario(&format!("family/{name}"));
+        s.duration = 3.0;
+        let pso = run(&s, ControllerKind::Pso, 1, &mut |_, _| true).expect("runs");
+        let sqp = run(&s, ControllerKind::Sqp, 1, &mut |_, _| true).expect("runs");
+        let (p, q) = (&pso.summary, &sqp.summary);
+        assert_eq!(p.safety_violations, 0, "{name}");
+        assert!(
+            p.rms.x <= 1.5 * q.rms.x + 0.02,
+            "{name}: x {} against {}",
+            p.rms.x,
+            q.rms.x
+        );
+        assert!(
+            p.rms.y <= 1.5 * q.rms.y + 0.02,
+            "{name}: y {} against {}",
+            p.rms.y,
+            q.rms.y
+        );
+        assert!(
+            p.rms.theta <= (2.0 * q.rms.theta).max(0.05),
+            "{name}: θ {} against {}",
+            p.rms.theta,
+            q.rms.theta
+        );
+        let (dp, dq) = (
+            p.control.mean_abs_torque_change,
+            q.control.mean_abs_torque_change,
+        );
+        assert!(dp <= 2.0 * dq + 0.02, "{name}: |Δτ| {dp} against {dq}");
+    }
 }
