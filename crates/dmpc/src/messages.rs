@@ -123,6 +123,30 @@ impl AgentMessage {
         }
     }
 
+    /// Bends the assumed positions after step `now` by `(v − v̂) · (t − t_now)`, `v` the sender's
+    /// sensed velocity and `v̂` the plan's at `now` (from its states `dt` apart): a late plan then
+    /// leaves its sensed position at the speed its sender really has.
+    pub fn rebend(&mut self, now: u64, velocity: [f64; 2], dt: f64) {
+        let Some(last) = self.states.len().checked_sub(1) else {
+            return;
+        };
+        if last == 0 {
+            return;
+        }
+        let i = (now.saturating_sub(self.step) as usize).min(last);
+        let (a, b) = if i < last { (i, i + 1) } else { (i - 1, i) };
+        let planned = [
+            (self.states[b][0] - self.states[a][0]) / dt,
+            (self.states[b][1] - self.states[a][1]) / dt,
+        ];
+        let dv = [velocity[0] - planned[0], velocity[1] - planned[1]];
+        for (k, x) in self.states.iter_mut().enumerate().skip(i + 1) {
+            let t = (k - i) as f64 * dt;
+            x[0] += dv[0] * t;
+            x[1] += dv[1] * t;
+        }
+    }
+
     /// The relayed reference estimate at absolute step `now + s`, read like the assumed
     /// trajectories (an older message is shifted by its age); past its end the last two samples
     /// are extrapolated at a constant rate. `None` if the message carries no estimate.
@@ -229,5 +253,20 @@ mod tests {
         assert_eq!(m.states[1][..2], [10.0, 20.0]);
         assert_eq!(m.states[2][..2], [11.0, 20.5]);
         assert!(m.is_stale(6) && !m.is_stale(5));
+    }
+
+    #[test]
+    fn a_plan_bent_to_a_stopped_senders_velocity_stays_where_it_is_sensed() {
+        // The plan moves (1, 0.5) m per 0.5 s step; its sender is sensed at rest at step 6.
+        let mut m = along_x(5);
+        m.reanchor(6, [10.0, 20.0]);
+        m.rebend(6, [0.0, 0.0], 0.5);
+        assert_eq!(m.states[0][..2], [9.0, 19.5]);
+        assert_eq!(m.states[1][..2], [10.0, 20.0]);
+        assert_eq!(m.states[2][..2], [10.0, 20.0]);
+        // Sensed at the plan's own velocity, nothing moves.
+        let mut same = along_x(5);
+        same.rebend(6, [2.0, 1.0], 0.5);
+        assert_eq!(same.states, along_x(5).states);
     }
 }

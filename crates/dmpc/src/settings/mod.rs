@@ -159,6 +159,10 @@ pub struct DmpcSettings {
     /// position now is where its sender is sensed (default true; docs/paper-map.md, "Faults").
     /// On the paper's network every message is one step old and this changes nothing.
     pub reanchor_stale_plans: bool,
+    /// A re-anchored plan is also bent by the difference between its sender's sensed velocity
+    /// (its last two sensed positions) and the plan's own velocity now, growing along the plan
+    /// (default true; docs/paper-map.md, "Faults"). Only with `reanchor_stale_plans`.
+    pub reanchor_velocity: bool,
 }
 
 /// How a neighbour's assumed heading enters the desired state (31)
@@ -205,6 +209,7 @@ impl Default for DmpcSettings {
             pso_cold_refine_steps: 20,
             message_timeout_steps: 10,
             reanchor_stale_plans: true,
+            reanchor_velocity: true,
         }
     }
 }

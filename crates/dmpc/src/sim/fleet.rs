@@ -91,6 +91,7 @@ pub struct RobotAgent {
     sensed_radius: f64,
     /// Whether stale messages are placed where their senders are sensed, and their copies.
     reanchor: bool,
+    reanchor_velocity: bool,
     reanchored: Vec<AgentMessage>,
     /// The robots sensed at the previous step (their motion estimates the next), and the
     /// horizon's duration `N_p·t_s` (s).
@@ -129,6 +130,7 @@ impl RobotAgent {
             obstacles: scenario.obstacles.clone(),
             sensed_radius: (scenario.dmpc.r_coll - scenario.dmpc.r_obs).max(0.0),
             reanchor: scenario.dmpc.reanchor_stale_plans,
+            reanchor_velocity: scenario.dmpc.reanchor_velocity,
             reanchored: Vec::new(),
             last_sensed: Vec::new(),
             last_step: None,
@@ -197,9 +199,6 @@ impl RobotAgent {
                 radius: self.sensed_radius + vx.hypot(vy) * half,
             });
         }
-        self.last_sensed.clear();
-        self.last_sensed.extend_from_slice(input.sensed);
-        self.last_step = Some(input.step);
         // Only with stale messages (a faulty network): the re-anchored copies, and their list.
         let reanchored: Vec<&AgentMessage>;
         let mut inbox = input.inbox;
@@ -210,11 +209,24 @@ impl RobotAgent {
                     && m.is_stale(input.step)
                 {
                     m.reanchor(input.step, s.position);
+                    let previous = consecutive
+                        .then(|| self.last_sensed.iter().find(|p| p.id == s.id))
+                        .flatten();
+                    if let Some(p) = previous.filter(|_| self.reanchor_velocity) {
+                        let v = [
+                            (s.position[0] - p.position[0]) / self.sample_time,
+                            (s.position[1] - p.position[1]) / self.sample_time,
+                        ];
+                        m.rebend(input.step, v, self.sample_time);
+                    }
                 }
             }
             reanchored = self.reanchored.iter().collect();
             inbox = &reanchored;
         }
+        self.last_sensed.clear();
+        self.last_sensed.extend_from_slice(input.sensed);
+        self.last_step = Some(input.step);
         let obs = Observation {
             id: self.agent.id(),
             step: input.step,
