@@ -109,20 +109,23 @@ impl Refiner {
             if !cholesky_solve(&mut self.hess, &mut self.grad, m) {
                 break;
             }
-            let mut improved = false;
-            for alpha in STEP_LENGTHS {
-                for ((t, &x), &d) in self.trial.iter_mut().zip(u.iter()).zip(&self.grad) {
+            // `u − α δ` in the box, kept if it lowers the cost and raises no penalty.
+            let mut take = |trial: &mut [f64], step: &[f64], alpha: f64, u: &mut [f64]| {
+                for ((t, &x), &d) in trial.iter_mut().zip(u.iter()).zip(step) {
                     *t = (x - alpha * d).clamp(lo, hi);
                 }
-                let b = problem.breakdown(&self.trial);
+                let b = problem.breakdown(trial);
                 evaluations += 1;
-                if b.total() < cost && penalty(&b) <= start {
+                let kept = b.total() < cost && penalty(&b) <= start;
+                if kept {
                     cost = b.total();
-                    u.copy_from_slice(&self.trial);
-                    improved = true;
-                    break;
+                    u.copy_from_slice(trial);
                 }
-            }
+                kept
+            };
+            let mut improved = STEP_LENGTHS
+                .into_iter()
+                .any(|alpha| take(&mut self.trial, &self.grad, alpha, u));
             if !improved && damped {
                 let scale = (0..m).map(|i| self.hess0[i * m + i]).sum::<f64>() / m as f64;
                 for lambda in DAMPINGS {
@@ -131,17 +134,9 @@ impl Refiner {
                     for i in 0..m {
                         self.hess[i * m + i] += lambda * scale;
                     }
-                    if !cholesky_solve(&mut self.hess, &mut self.grad, m) {
-                        continue;
-                    }
-                    for ((t, &x), &d) in self.trial.iter_mut().zip(u.iter()).zip(&self.grad) {
-                        *t = (x - d).clamp(lo, hi);
-                    }
-                    let b = problem.breakdown(&self.trial);
-                    evaluations += 1;
-                    if b.total() < cost && penalty(&b) <= start {
-                        cost = b.total();
-                        u.copy_from_slice(&self.trial);
+                    if cholesky_solve(&mut self.hess, &mut self.grad, m)
+                        && take(&mut self.trial, &self.grad, 1.0, u)
+                    {
                         improved = true;
                         break;
                     }
