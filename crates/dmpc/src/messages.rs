@@ -127,9 +127,7 @@ impl AgentMessage {
     /// sensed velocity and `v̂` the plan's at `now` (from its states `dt` apart): a late plan then
     /// leaves its sensed position at the speed its sender really has.
     pub fn rebend(&mut self, now: u64, velocity: [f64; 2], dt: f64) {
-        let Some(last) = self.states.len().checked_sub(1) else {
-            return;
-        };
+        let last = self.states.len().saturating_sub(1);
         if last == 0 {
             return;
         }

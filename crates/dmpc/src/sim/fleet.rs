@@ -180,19 +180,15 @@ impl RobotAgent {
         // (from its last two sensed positions; at rest when first sensed).
         self.obstacles.truncate(scenario.obstacles.len());
         let consecutive = self.last_step == input.step.checked_sub(1);
+        // What it sensed at the previous step, if this step follows it.
+        let previous_sensed = consecutive.then_some(self.last_sensed.as_slice());
         for s in input.sensed {
             if input.inbox.iter().any(|m| m.sender == s.id) {
                 continue;
             }
-            let previous = consecutive
-                .then(|| self.last_sensed.iter().find(|p| p.id == s.id))
-                .flatten();
-            let (vx, vy) = previous.map_or((0.0, 0.0), |p| {
-                (
-                    (s.position[0] - p.position[0]) / self.sample_time,
-                    (s.position[1] - p.position[1]) / self.sample_time,
-                )
-            });
+            let [vx, vy] = previous_sensed
+                .and_then(|last| sensed_velocity(last, s, self.sample_time))
+                .unwrap_or([0.0; 2]);
             let half = 0.5 * self.horizon_time;
             self.obstacles.push(Obstacle::Circle {
                 center: [s.position[0] + vx * half, s.position[1] + vy * half],
@@ -209,14 +205,9 @@ impl RobotAgent {
                     && m.is_stale(input.step)
                 {
                     m.reanchor(input.step, s.position);
-                    let previous = consecutive
-                        .then(|| self.last_sensed.iter().find(|p| p.id == s.id))
-                        .flatten();
-                    if let Some(p) = previous.filter(|_| self.reanchor_velocity) {
-                        let v = [
-                            (s.position[0] - p.position[0]) / self.sample_time,
-                            (s.position[1] - p.position[1]) / self.sample_time,
-                        ];
+                    let velocity =
+                        previous_sensed.and_then(|last| sensed_velocity(last, s, self.sample_time));
+                    if let Some(v) = velocity.filter(|_| self.reanchor_velocity) {
                         m.rebend(input.step, v, self.sample_time);
                     }
                 }
@@ -249,6 +240,16 @@ impl RobotAgent {
             fallback: out.stats.status == SolveStatus::Fallback,
         }
     }
+}
+
+/// The velocity of sensed robot `s` from its position in `last` (sensed `dt` earlier), if it
+/// was sensed then.
+fn sensed_velocity(last: &[SensedRobot], s: &SensedRobot, dt: f64) -> Option<[f64; 2]> {
+    let p = last.iter().find(|p| p.id == s.id)?;
+    Some([
+        (s.position[0] - p.position[0]) / dt,
+        (s.position[1] - p.position[1]) / dt,
+    ])
 }
 
 fn robot_spec(

@@ -14,8 +14,8 @@
 //! that lowers the swarm's cost without raising its penalties. On a cold solve (no previous plan),
 //! far from the plan that the rollout's linearization describes, a step none of whose lengths
 //! pays is retried as `(H + λ h̄ I) δ = −g` (Levenberg–Marquardt, `h̄` the mean of `H`'s
-//! diagonal) for `λ = 10⁻³ … 10²`, and up to [`DmpcSettings::pso_cold_refine_steps`] steps run. The penalties stay out of the
-//! model: their cliffs `K (R − d)`, K = 10⁷, are what a quadratic model cannot follow, and
+//! diagonal) for `λ = 10⁻³ … 10²`, and up to [`DmpcSettings::pso_cold_refine_steps`] steps run.
+//! The penalties stay out of the model: their cliffs `K (R − d)`, K = 10⁷, are what a quadratic model cannot follow, and
 //! polished plans pressed against them tracked 2–3× worse in Example 3 (docs/paper-map.md).
 //!
 //! [`DmpcSettings::pso_refine_steps`]: crate::settings::DmpcSettings::pso_refine_steps
