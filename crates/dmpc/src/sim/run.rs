@@ -310,6 +310,14 @@ fn world_loop(
     };
     let mut rms = RmsAccumulator::default();
     let mut positions = vec![[0.0; 2]; m];
+    // Each robot as the others sense it this sample.
+    let mut sampled = vec![
+        SensedRobot {
+            id: 0,
+            position: [0.0; 2]
+        };
+        m
+    ];
     let mut offsets = vec![[0.0; 2]; m];
     let mut adjacency: Vec<Vec<usize>> = vec![Vec::new(); m];
     let mut replies: Vec<Option<AgentReply>> = vec![None; m];
@@ -333,6 +341,10 @@ fn world_loop(
                 r.noise = scenario.sensing.error(seed, k as u64, i);
                 r.sample.pose += Vector3::from(r.noise);
             }
+            sampled[i] = SensedRobot {
+                id: r.id,
+                position: [r.sample.pose.x, r.sample.pose.y],
+            };
         }
         for (i, kind) in failures_at(&scenario.failures, index_of, k, t_s) {
             let f = &mut robots[i].fault;
@@ -346,18 +358,13 @@ fn world_loop(
             });
         }
         grid.rebuild(&positions);
-        for (i, adj) in adjacency.iter_mut().enumerate() {
+        for_each_robot(&mut adjacency, |i, adj| {
             grid.neighbours_into(i, &positions, adj);
-        }
-        for i in 0..m {
-            let mut sensed = std::mem::take(&mut robots[i].sensed);
-            sensed.clear();
-            sensed.extend(adjacency[i].iter().map(|&j| SensedRobot {
-                id: robots[j].id,
-                position: [robots[j].sample.pose.x, robots[j].sample.pose.y],
-            }));
-            robots[i].sensed = sensed;
-        }
+        });
+        for_each_robot(&mut robots, |i, r| {
+            r.sensed.clear();
+            r.sensed.extend(adjacency[i].iter().map(|&j| sampled[j]));
+        });
         record_sample(
             &mut record,
             &mut rms,
@@ -393,12 +400,14 @@ fn world_loop(
             .sum();
         let mut held: Vec<&AgentMessage> = Vec::with_capacity(total);
         let mut spans = Vec::with_capacity(m);
+        let outboxes: Vec<Option<&AgentMessage>> =
+            robots.iter().map(|r| r.outbox.as_ref()).collect();
         for r in &robots {
             let start = held.len();
             if faulty {
                 held.extend(r.inbox.iter());
             } else {
-                held.extend(r.heard.iter().filter_map(|&j| robots[j].outbox.as_ref()));
+                held.extend(r.heard.iter().filter_map(|&j| outboxes[j]));
             }
             spans.push(start..held.len());
         }
@@ -423,51 +432,56 @@ fn world_loop(
                 .collect(),
         );
         drop(held);
-        for (r, reply) in robots.iter_mut().zip(replies.iter_mut()) {
-            match reply.take() {
-                Some(reply) => {
-                    r.drive.begin(&r.sample, &reply.command);
-                    r.outbox = Some(reply.message);
-                    r.solve_time_us = reply.solve_time_us;
-                    r.fallback = reply.fallback;
-                }
-                None => {
-                    if !r.fault.mute {
-                        unanswered += 1;
-                        if !r.fault.unanswered {
-                            r.fault.unanswered = true;
-                            record.summary.failures.push(FailureEvent {
-                                robot: r.id,
-                                step: k,
-                                time: t,
-                                kind: String::from("unanswered"),
-                            });
-                        }
-                    }
-                    r.drive.hold();
-                    r.outbox = None;
-                    r.solve_time_us = 0.0;
-                    r.fallback = false;
+        drop(outboxes);
+        for (r, reply) in robots.iter_mut().zip(&replies) {
+            if reply.is_none() && !r.fault.mute {
+                unanswered += 1;
+                if !r.fault.unanswered {
+                    r.fault.unanswered = true;
+                    record.summary.failures.push(FailureEvent {
+                        robot: r.id,
+                        step: k,
+                        time: t,
+                        kind: String::from("unanswered"),
+                    });
                 }
             }
         }
-        robots.par_iter_mut().for_each(|r| {
-            let mut x = r.state;
-            let mut sum = Torque::zeros();
-            for j in 0..substeps {
-                let u = if r.fault.motors_off {
-                    Torque::zeros()
-                } else {
-                    let mut measured = x;
-                    measured.pose += Vector3::from(r.noise);
-                    r.drive.torque(&measured, j as f64 / substeps as f64)
-                };
-                sum += u;
-                x = r.plant.advance(&x, &u, t + j as f64 * h, h);
-            }
-            r.applied = sum / substeps as f64;
-            r.next = x;
-        });
+        // The replies taken in (the old messages freed on the workers) and every plant advanced.
+        robots
+            .par_iter_mut()
+            .zip(replies.par_iter_mut())
+            .for_each(|(r, reply)| {
+                match reply.take() {
+                    Some(reply) => {
+                        r.drive.begin(&r.sample, &reply.command);
+                        r.outbox = Some(reply.message);
+                        r.solve_time_us = reply.solve_time_us;
+                        r.fallback = reply.fallback;
+                    }
+                    None => {
+                        r.drive.hold();
+                        r.outbox = None;
+                        r.solve_time_us = 0.0;
+                        r.fallback = false;
+                    }
+                }
+                let mut x = r.state;
+                let mut sum = Torque::zeros();
+                for j in 0..substeps {
+                    let u = if r.fault.motors_off {
+                        Torque::zeros()
+                    } else {
+                        let mut measured = x;
+                        measured.pose += Vector3::from(r.noise);
+                        r.drive.torque(&measured, j as f64 / substeps as f64)
+                    };
+                    sum += u;
+                    x = r.plant.advance(&x, &u, t + j as f64 * h, h);
+                }
+                r.applied = sum / substeps as f64;
+                r.next = x;
+            });
         // Messages sent at the end of step k, delivered by the positions x(k) (this sample's
         // graph), read at step k + 1.
         exchange(
@@ -560,13 +574,25 @@ fn oldest_age(inbox: &[&AgentMessage], now: u64) -> u32 {
 /// their outboxes at the next step; returns the number of transmissions.
 fn deliver(robots: &mut [Robot], adjacency: &[Vec<usize>]) -> u64 {
     let sent: Vec<bool> = robots.iter().map(|r| r.outbox.is_some()).collect();
-    let mut n = 0;
-    for (r, adj) in robots.iter_mut().zip(adjacency) {
+    for_each_robot(robots, |i, r| {
         r.heard.clear();
-        r.heard.extend(adj.iter().copied().filter(|&j| sent[j]));
-        n += r.heard.len() as u64;
+        r.heard
+            .extend(adjacency[i].iter().copied().filter(|&j| sent[j]));
+    });
+    robots.iter().map(|r| r.heard.len() as u64).sum()
+}
+
+/// Fleets this large share the run loop's per-robot work (neighbour queries, sensing, the
+/// record's distances) among the workers; below it a dispatch costs more than the work.
+const PARALLEL_FROM: usize = 128;
+
+/// `f(i, &mut items[i])` for every item: on the pool for a fleet of [`PARALLEL_FROM`] or more.
+fn for_each_robot<T: Send>(items: &mut [T], f: impl Fn(usize, &mut T) + Sync) {
+    if items.len() >= PARALLEL_FROM {
+        items.par_iter_mut().enumerate().for_each(|(i, x)| f(i, x));
+    } else {
+        items.iter_mut().enumerate().for_each(|(i, x)| f(i, x));
     }
-    n
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -616,20 +642,22 @@ fn record_sample(
         }
         clearances.push(min_c);
     }
-    // Pairs within R_det (validation keeps R_coll below it), each counted once (i < j).
-    let mut nearest = vec![f64::INFINITY; robots.len()];
-    let mut close = 0;
-    for (i, heard) in adjacency.iter().enumerate() {
-        for &j in heard {
+    // Per robot, its nearest neighbour and its pairs within R_coll (validation keeps R_coll
+    // below R_det), each pair counted once (i < j).
+    let mut pairs = vec![(f64::INFINITY, 0); robots.len()];
+    for_each_robot(&mut pairs, |i, (nearest, close)| {
+        for &j in &adjacency[i] {
             let d = ((positions[i][0] - positions[j][0]).powi(2)
                 + (positions[i][1] - positions[j][1]).powi(2))
             .sqrt();
-            nearest[i] = nearest[i].min(d);
+            *nearest = nearest.min(d);
             if i < j && d < r_coll && !(robots[i].fault.failed() && robots[j].fault.failed()) {
-                close += 1;
+                *close += 1;
             }
         }
-    }
+    });
+    let nearest: Vec<f64> = pairs.iter().map(|p| p.0).collect();
+    let close = pairs.iter().map(|p| p.1).sum();
     record.summary.safety_violations += close;
     if let Some(d) = nearest
         .iter()
