@@ -106,6 +106,13 @@ impl AgentMessage {
             .copied()
     }
 
+    /// The assumed states `x̂(now + 1) ..= x̂(now + n)` when the plan covers them all (then
+    /// each is what [`state_at`](Self::state_at) and [`state_held_at`](Self::state_held_at) give).
+    pub fn states_after(&self, now: u64, n: usize) -> Option<&[[f64; 7]]> {
+        let first = self.index(now, 1);
+        self.states.get(first..first.checked_add(n)?)
+    }
+
     /// Shifts the assumed positions so that the one for step `now` is `position` (where the
     /// sender is sensed): a late plan keeps its shape and is placed where its sender really is.
     pub fn reanchor(&mut self, now: u64, position: [f64; 2]) {

@@ -128,6 +128,8 @@ pub struct Problem {
     /// `active_neighbours[active_start[s]..active_start[s + 1]]` for `x(k+s+1|k)`.
     active_neighbours: Vec<Vector2<f64>>,
     active_start: Vec<usize>,
+    /// The neighbours (inbox indices) not wholly out of reach, for the active sets.
+    near_neighbours: Vec<usize>,
     reach: Reach,
 }
 
@@ -222,6 +224,7 @@ impl Problem {
             active_obstacles: Vec::new(),
             active_neighbours: Vec::with_capacity(8 * n),
             active_start: vec![0; n + 1],
+            near_neighbours: Vec::new(),
             reach: Reach::new(&model, n),
             model,
         })
@@ -338,24 +341,53 @@ impl Problem {
             None
         };
         self.anchored = obs.reference.is_some() || relayed.is_some();
+        self.reach
+            .update(&self.x0.wheel_speeds, self.integrator, ts);
+        let p0 = self.x0.pose.xy();
+        // A neighbour all of whose positions lie farther than this gives no collision term.
+        let beyond = self.r_coll + self.reach.distance[n] + REACH_MARGIN;
+        self.near_neighbours.clear();
         // One message at a time (each read once, in cache), summed per step in inbox order.
         self.sums.clear();
         self.sums.resize(n, Vector3::zeros());
         for (j, msg) in obs.inbox.iter().enumerate() {
             let h_j = Vector2::new(msg.offset[0], msg.offset[1]);
-            let first_heading = msg.state_at(obs.step, 1).map(|f| f[2]);
+            let inside = msg.states_after(obs.step, n);
+            let first_heading = match inside {
+                Some(rows) => Some(rows[0][2]),
+                None => msg.state_at(obs.step, 1).map(|f| f[2]),
+            };
+            let (mut lo, mut hi) = (
+                Vector2::repeat(f64::INFINITY),
+                Vector2::repeat(f64::NEG_INFINITY),
+            );
             for s in 0..n {
-                let x = msg.state_at(obs.step, s + 1).unwrap_or([0.0; 7]);
                 // Collisions are checked against the plan as sent, held at its end: a late
                 // plan's tail is a guess, and held it keeps the neighbour where it planned to be.
-                let held = msg.state_held_at(obs.step, s + 1).unwrap_or([0.0; 7]);
-                self.neighbour_positions[s * nn + j] = Vector2::new(held[0], held[1]);
+                let (x, held) = match inside {
+                    Some(rows) => (rows[s], rows[s]),
+                    None => (
+                        msg.state_at(obs.step, s + 1).unwrap_or([0.0; 7]),
+                        msg.state_held_at(obs.step, s + 1).unwrap_or([0.0; 7]),
+                    ),
+                };
+                let q = Vector2::new(held[0], held[1]);
+                lo = lo.inf(&q);
+                hi = hi.sup(&q);
+                self.neighbour_positions[s * nn + j] = q;
                 let p = Vector2::new(x[0], x[1]) + h_i - h_j;
                 let theta_j = match self.neighbour_heading {
                     NeighbourHeading::Trajectory => x[2],
                     NeighbourHeading::Hold => first_heading.unwrap_or(x[2]),
                 };
                 self.sums[s] += Vector3::new(p.x, p.y, wrap_angle(theta_j - theta_i));
+            }
+            // The distance from p0 to the box of its positions bounds every one's from below
+            // (exactly, in floating point too), and the reach grows with the step.
+            let gap = (lo - p0).sup(&(p0 - hi)).sup(&Vector2::zeros()).norm();
+            let out_of_reach = gap > beyond;
+            if !out_of_reach {
+                self.near_neighbours.push(j);
             }
         }
         for s in 0..n {
@@ -389,9 +421,6 @@ impl Problem {
     /// The obstacles and neighbour positions within reach of this solve (see [`Reach`]).
     fn update_active_sets(&mut self) {
         let n = self.horizon;
-        let ts = self.model.params().sample_time;
-        self.reach
-            .update(&self.x0.wheel_speeds, self.integrator, ts);
         let p0 = self.x0.pose.xy();
         let far = |gap: f64, radius: f64, reach: f64| gap > radius + reach + REACH_MARGIN;
         let horizon_reach = self.reach.distance[n];
@@ -406,9 +435,10 @@ impl Problem {
             self.active_start[s] = self.active_neighbours.len();
             let reach = self.reach.distance[s + 1];
             let row = &self.neighbour_positions[s * self.n_neighbours..(s + 1) * self.n_neighbours];
-            for q in row {
+            for &j in &self.near_neighbours {
+                let q = row[j];
                 if !far((q - p0).norm(), self.r_coll, reach) {
-                    self.active_neighbours.push(*q);
+                    self.active_neighbours.push(q);
                 }
             }
         }

@@ -36,12 +36,13 @@ use crate::settings::DmpcSettings;
 use basis::Basis;
 use feedback::FeedbackLaw;
 use mwmr_model::{RobotModel, State};
-use mwmr_pso::{Pso, PsoOptions};
-use refine::Refiner;
+use mwmr_pso::PsoOptions;
+use scratch::{Scratch, Shape, with_scratch};
 
 mod basis;
 pub mod feedback;
 mod refine;
+mod scratch;
 
 /// The most Gauss–Newton steps [`DmpcSettings::pso_refine_steps`] may ask for.
 pub const MAX_REFINE_STEPS: usize = 20;
@@ -53,7 +54,8 @@ pub struct PsoDmpc {
     seed: u64,
     warm_start: bool,
     problem: Problem,
-    pso: Pso,
+    /// The swarm's and the polish's scratch this controller solves in (held by the thread).
+    shape: Shape,
     /// The previous optimum (flat, `4·N_p`); valid when `has_previous`.
     previous: Vec<f64>,
     has_previous: bool,
@@ -71,8 +73,6 @@ pub struct PsoDmpc {
     line_search: bool,
     /// [`DmpcSettings::pso_rate_weight`].
     rate_weight: f64,
-    /// The Gauss–Newton polish of the swarm's best ([`DmpcSettings::pso_refine_steps`]).
-    refiner: Option<Refiner>,
 }
 
 impl PsoDmpc {
@@ -155,24 +155,25 @@ impl PsoDmpc {
             "at most 20 steps",
         )?;
         problem.set_penalty_smoothing(w);
-        let refiner = (dmpc.pso_refine_steps > 0 || dmpc.pso_cold_refine_steps > 0).then(|| {
-            Refiner::new(
-                problem.model().clone(),
-                dmpc.horizon,
-                dmpc.pso_refine_steps,
-                dmpc.pso_cold_refine_steps,
-            )
-        });
         let dim = problem.dim();
         let basis = Basis::new(dmpc);
         let zdim = basis.dim();
-        let pso = Pso::new(&vec![lo; zdim], &vec![hi; zdim], options.clone())?;
+        let (steps, cold_steps) = (dmpc.pso_refine_steps, dmpc.pso_cold_refine_steps);
+        let shape = Shape {
+            options: options.clone(),
+            dim: zdim,
+            bounds: (lo, hi),
+            refine: (steps > 0 || cold_steps > 0).then_some((dmpc.horizon, steps, cold_steps)),
+            params: problem.model().params().clone(),
+        };
+        // Built here to check the options; this thread's first solve then finds it.
+        scratch::give(Box::new(Scratch::new(&shape, problem.model())?));
         Ok(Self {
             id,
             seed,
             warm_start: dmpc.warm_start,
             problem,
-            pso,
+            shape,
             previous: vec![0.0; dim],
             has_previous: false,
             shifted: vec![0.0; dim],
@@ -187,7 +188,6 @@ impl PsoDmpc {
             bounds: (lo, hi),
             line_search: dmpc.pso_line_search,
             rate_weight: rate,
-            refiner,
         })
     }
 
@@ -241,47 +241,47 @@ impl Controller for PsoDmpc {
         let warm: [&[f64]; 2] = [&self.seeds[0], &self.seeds[1]];
         let warm = &warm[..n_seeds];
         let problem = &self.problem;
-        let result = if basis.literal {
-            let objective = |u: &[f64]| problem.cost(u);
-            self.pso.minimize(&objective, warm, seed)
-        } else {
-            let model = problem.model();
-            let objective = |z: &[f64]| {
-                problem
-                    .evaluate_with(|s| model.saturate(&basis.torque(z, s)))
-                    .total()
+        // A plan polished against late neighbour plans sits on the penalty's edge of
+        // positions that are guesses (docs/paper-map.md, "Faults"): left to the swarm.
+        let late = obs.inbox.iter().any(|m| m.is_stale(obs.step));
+        let (previous, bounds) = (&mut self.previous, self.bounds);
+        let (line_search_on, shifted, u_scratch) =
+            (self.line_search, &self.shifted, &mut self.scratch);
+        let solved = with_scratch(&self.shape, problem.model(), |sc| {
+            let result = if basis.literal {
+                let objective = |u: &[f64]| problem.cost(u);
+                sc.pso.minimize(&objective, warm, seed)
+            } else {
+                let model = problem.model();
+                let objective = |z: &[f64]| {
+                    problem
+                        .evaluate_with(|s| model.saturate(&basis.torque(z, s)))
+                        .total()
+                };
+                sc.pso.minimize(&objective, warm, seed)
             };
-            self.pso.minimize(&objective, warm, seed)
-        };
-        match result {
-            Ok(solution) if solution.best_cost.is_finite() => {
-                let mut evaluations = solution.evaluations;
-                let mut cost = solution.best_cost;
-                if basis.literal {
-                    self.previous.copy_from_slice(&solution.best_position);
-                } else {
-                    basis.expand(problem.model(), &solution.best_position, &mut self.previous);
-                }
-                if self.line_search && use_warm {
-                    let (c, n) = line_search(
-                        problem,
-                        &self.shifted,
-                        &mut self.previous,
-                        cost,
-                        &mut self.scratch,
-                    );
-                    cost = c;
-                    evaluations += n;
-                }
-                // A plan polished against late neighbour plans sits on the penalty's edge of
-                // positions that are guesses (docs/paper-map.md, "Faults"): left to the swarm.
-                let late = obs.inbox.iter().any(|m| m.is_stale(obs.step));
-                if let Some(refiner) = self.refiner.as_mut().filter(|_| !late) {
-                    let (c, n) =
-                        refiner.refine(problem, &mut self.previous, cost, self.bounds, cold);
-                    cost = c;
-                    evaluations += n;
-                }
+            let solution = result.ok().filter(|s| s.best_cost.is_finite())?;
+            let mut evaluations = solution.evaluations;
+            let mut cost = solution.best_cost;
+            if basis.literal {
+                previous.copy_from_slice(&solution.best_position);
+            } else {
+                basis.expand(problem.model(), &solution.best_position, previous);
+            }
+            if line_search_on && use_warm {
+                let (c, n) = line_search(problem, shifted, previous, cost, u_scratch);
+                cost = c;
+                evaluations += n;
+            }
+            if let Some(refiner) = sc.refiner.as_mut().filter(|_| !late) {
+                let (c, n) = refiner.refine(problem, previous, cost, bounds, cold);
+                cost = c;
+                evaluations += n;
+            }
+            Some((cost, evaluations))
+        });
+        match solved {
+            Ok(Some((cost, evaluations))) => {
                 self.has_previous = true;
                 Self::write_plan(&self.problem, &self.previous, plan);
                 SolveStats {
