@@ -2,7 +2,9 @@
 //! grid formations (docs/benchmarks.md, "Scale").
 //!
 //! Each size runs in a child process of this binary (`--one N`), so that its peak memory (the
-//! kernel's high-water mark of resident memory) is its own.
+//! kernel's high-water mark of resident memory) is its own. A small fleet repeats its run until
+//! it has simulated [`MIN_AGENT_STEPS`], and its wall is the median run's: one 16-robot run of
+//! 2 s lasts 0.04 s, too short to time alone.
 
 use clap::Args;
 use mwmr_dmpc::ControllerKind;
@@ -30,10 +32,18 @@ pub struct BenchScaleArgs {
     one: Option<usize>,
 }
 
+/// Fewest agent-steps a size is timed over (1,000 robots × 2 s are 80,000).
+const MIN_AGENT_STEPS: usize = 50_000;
+
+/// Most runs a size is timed over.
+const MAX_RUNS: usize = 100;
+
 /// One size's figures.
 struct Figures {
     robots: usize,
     spacing: f64,
+    runs: usize,
+    /// The median run's.
     wall_s: f64,
     real_time_factor: f64,
     mean_us: f64,
@@ -53,15 +63,28 @@ fn measure(robots: usize, spacing: f64, duration: f64) -> Result<Figures, String
         ..GenerateOptions::default()
     };
     let scenario = generate(&options).map_err(|e| e.message)?;
-    let record =
-        run(&scenario, ControllerKind::Pso, 1, &mut |_, _| true).map_err(|e| e.to_string())?;
+    let runs = MIN_AGENT_STEPS
+        .div_ceil((scenario.steps() * robots).max(1))
+        .min(MAX_RUNS);
+    let mut walls = Vec::with_capacity(runs);
+    let mut record = None;
+    for _ in 0..runs {
+        let r =
+            run(&scenario, ControllerKind::Pso, 1, &mut |_, _| true).map_err(|e| e.to_string())?;
+        walls.push(r.summary.wall_time_s);
+        record = Some(r);
+    }
+    let record = record.ok_or("no run")?;
+    walls.sort_by(f64::total_cmp);
+    let wall_s = walls[walls.len() / 2];
     let s = &record.summary;
     let agent_steps = (s.steps * s.robots).max(1) as f64;
     Ok(Figures {
         robots,
         spacing,
-        wall_s: s.wall_time_s,
-        real_time_factor: duration / s.wall_time_s,
+        runs,
+        wall_s,
+        real_time_factor: duration / wall_s,
         mean_us: s.solve_time_us.mean,
         p99_us: s.solve_time_us.p99,
         neighbours: s.messages.sent as f64 / agent_steps,
@@ -79,9 +102,10 @@ fn peak_resident_mib() -> Option<f64> {
 
 fn line(f: &Figures) -> String {
     format!(
-        "{} {} {} {} {} {} {} {}",
+        "{} {} {} {} {} {} {} {} {}",
         f.robots,
         f.spacing,
+        f.runs,
         f.wall_s,
         f.real_time_factor,
         f.mean_us,
@@ -100,6 +124,7 @@ fn parse_line(text: &str) -> Option<Figures> {
     let [
         robots,
         spacing,
+        runs,
         wall_s,
         real_time_factor,
         mean_us,
@@ -113,6 +138,7 @@ fn parse_line(text: &str) -> Option<Figures> {
     Some(Figures {
         robots: robots as usize,
         spacing,
+        runs: runs as usize,
         wall_s,
         real_time_factor,
         mean_us,
@@ -147,9 +173,9 @@ pub fn bench_scale(a: &BenchScaleArgs, threads: Option<usize>) -> Result<(), Str
         std::thread::available_parallelism().map_or(1, usize::from)
     );
     println!(
-        "| robots | spacing (m) | wall (s) | real-time factor | µs per agent-step (mean) | p99 | neighbours per robot | peak memory (MiB) | wall per robot-step (µs) |"
+        "| robots | spacing (m) | runs | wall (s, median run) | real-time factor | µs per agent-step (mean) | p99 | neighbours per robot | peak memory (MiB) | wall per robot-step (µs) |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|");
     for &spacing in &a.spacing {
         for &n in &sizes {
             let out = Command::new(&exe)
@@ -173,9 +199,10 @@ pub fn bench_scale(a: &BenchScaleArgs, threads: Option<usize>) -> Result<(), Str
             })?;
             let steps = (a.duration / 0.025).round().max(1.0);
             println!(
-                "| {} | {} | {:.2} | {:.2}× | {:.0} | {:.0} | {:.1} | {:.0} | {:.1} |",
+                "| {} | {} | {} | {:.2} | {:.2}× | {:.0} | {:.0} | {:.1} | {:.0} | {:.1} |",
                 f.robots,
                 f.spacing,
+                f.runs,
                 f.wall_s,
                 f.real_time_factor,
                 f.mean_us,
@@ -198,6 +225,7 @@ mod tests {
         let f = Figures {
             robots: 16,
             spacing: 1.0,
+            runs: 3,
             wall_s: 0.5,
             real_time_factor: 4.0,
             mean_us: 120.0,
@@ -206,7 +234,7 @@ mod tests {
             peak_mib: 30.5,
         };
         let g = parse_line(&line(&f)).expect("reads back");
-        assert_eq!(g.robots, 16);
+        assert_eq!((g.robots, g.runs), (16, 3));
         assert!((g.peak_mib - 30.5).abs() < 1e-12);
         assert!(parse_line("1 2 3").is_none());
     }

@@ -88,3 +88,78 @@ pub(super) fn with_scratch<R>(
     give(scratch);
     Ok(result)
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::controller::{Controller, Observation, Plan};
+    use crate::controllers::pso::PsoDmpc;
+    use crate::reference::Reference;
+    use crate::settings::DmpcSettings;
+    use mwmr_model::{Pose, RobotModel, RobotParams, State};
+    use mwmr_pso::PsoOptions;
+
+    /// A leader starting at `x` with `particles` particles, and where its plans took it.
+    struct Leader(PsoDmpc, State);
+
+    impl Leader {
+        fn new(x: f64, particles: usize) -> Self {
+            let model = RobotModel::new(RobotParams::default()).expect("model");
+            let options = PsoOptions {
+                particles,
+                ..PsoOptions::default()
+            };
+            let c = PsoDmpc::new(1, model, &DmpcSettings::default(), &options, 3).expect("c");
+            Self(c, State::new(Pose::new(x, 0.3, 0.2), Default::default()))
+        }
+
+        fn solve(&mut self, step: u64) -> Plan {
+            let reference = Reference::Line {
+                start: [0.0, 0.0],
+                velocity: [0.5, 0.0],
+                heading: 0.0,
+            };
+            let obs = Observation {
+                id: 1,
+                step,
+                time: step as f64 * 0.025,
+                state: &self.1,
+                offset: [0.0, 0.0],
+                reference: Some(&reference),
+                inbox: &[],
+                obstacles: &[],
+            };
+            let mut plan = Plan::default();
+            self.0.solve(&obs, &mut plan);
+            self.1 = plan.states[1];
+            plan
+        }
+    }
+
+    const LEADERS: [(f64, usize); 3] = [(0.0, 50), (1.0, 50), (0.0, 30)];
+
+    #[test]
+    fn a_solve_gives_the_same_plan_whoever_used_the_threads_scratch_before() {
+        // Alone, each on a thread of its own (a fresh scratch).
+        let alone: Vec<Vec<Plan>> = LEADERS
+            .map(|(x, p)| {
+                std::thread::spawn(move || {
+                    let mut l = Leader::new(x, p);
+                    (0..4).map(|k| l.solve(k)).collect()
+                })
+                .join()
+                .expect("thread")
+            })
+            .into();
+        // In turn on one thread: the first two share a shape, the third has its own.
+        let mut leaders = LEADERS.map(|(x, p)| Leader::new(x, p));
+        let mut interleaved = vec![Vec::new(); 3];
+        for k in 0..4 {
+            for (l, plans) in leaders.iter_mut().zip(&mut interleaved) {
+                plans.push(l.solve(k));
+            }
+        }
+        assert_eq!(alone, interleaved);
+        // The swarm does shape the plan, so a scratch mixed up would show.
+        assert_ne!(alone[0], alone[2]);
+    }
+}
