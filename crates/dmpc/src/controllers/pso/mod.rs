@@ -25,7 +25,8 @@
 //! a SplitMix64 mix, so a run is bit-identical whatever the number of threads and the order in
 //! which agents are solved.
 //!
-//! The swarm workspace and every buffer are allocated once in [`PsoDmpc::new`].
+//! Every buffer is allocated once in [`PsoDmpc::new`]; the swarm and the polish's buffers belong
+//! to the solving thread (`scratch`), made once per thread and shape.
 
 use crate::controller::{Controller, Observation, Plan, SolveStats, SolveStatus, shift_controls};
 use crate::error::DmpcError;
