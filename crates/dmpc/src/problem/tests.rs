@@ -482,3 +482,45 @@ fn the_rate_term_is_the_first_commands_squared_change_and_off_by_default() {
     assert_relative_eq!(with.total(), plain.total() + with.rate, epsilon = 1e-9);
     assert_relative_eq!(p.cost(&u), with.total(), epsilon = 1e-9);
 }
+
+#[test]
+fn a_stale_plan_is_avoided_by_the_margin_more_and_a_fresh_one_not() {
+    // A robot at rest at the origin; a neighbour planned to stay 0.51 m east, just outside
+    // R_coll + safety margin (0.50 m), in a message built for step 3 (fresh at 3, stale at 4).
+    let msg = AgentMessage {
+        sender: 2,
+        step: 3,
+        states: vec![[0.51, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]; 8],
+        controls: vec![[0.0; 4]; 7],
+        ..Default::default()
+    };
+    let state = State::default();
+    let zero = vec![0.0; 28];
+    let collision = |step: u64, margin: f64| {
+        let mut p = problem();
+        p.set_stale_margin(margin);
+        p.update(&Observation {
+            id: 1,
+            step,
+            time: 0.0,
+            state: &state,
+            offset: [0.0, 0.0],
+            reference: None,
+            inbox: &[&msg],
+            obstacles: &[],
+        });
+        (
+            p.breakdown(&zero).collision,
+            p.collision_penalty(&Vector2::zeros(), 0),
+            p.neighbour_radius(0),
+        )
+    };
+    let k = DmpcSettings::default().k_coll;
+    assert_eq!(collision(3, 0.02), (0.0, 0.0, 0.5));
+    assert_eq!(collision(4, 0.0), (0.0, 0.0, 0.5));
+    let (late, penalty, radius) = collision(4, 0.02);
+    assert_relative_eq!(radius, 0.52, epsilon = 1e-12);
+    // Seven steps at 0.01 m inside the widened radius: K_coll · 0.01 each.
+    assert_relative_eq!(late, 7.0 * k * 0.01, max_relative = 1e-9);
+    assert_relative_eq!(penalty, k * 0.01, max_relative = 1e-9);
+}

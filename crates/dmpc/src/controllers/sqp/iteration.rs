@@ -69,7 +69,8 @@ impl Solver {
         dmpc: &DmpcSettings,
         sqp: &SqpSettings,
     ) -> Result<Self, DmpcError> {
-        let problem = Problem::new(model.clone(), dmpc)?;
+        let mut problem = Problem::new(model.clone(), dmpc)?;
+        problem.set_stale_margin(sqp.stale_plan_margin);
         let n = problem.horizon();
         let nu = problem.dim();
         let (lower, upper) = (model.params().torque_min, model.params().torque_max);
