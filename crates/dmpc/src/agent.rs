@@ -210,6 +210,7 @@ impl Agent {
             states,
             reference: Vec::new(),
             hops: 0,
+            collision_only: false,
         };
         self.last_sent = Some(msg.clone());
         msg

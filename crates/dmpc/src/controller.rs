@@ -94,6 +94,12 @@ pub trait Controller: Send + std::fmt::Debug {
 
     /// Computes this step's plan into `plan` (whose buffers are reused) from `obs`.
     fn solve(&mut self, obs: &Observation<'_>, plan: &mut Plan) -> SolveStats;
+
+    /// Whether its collision terms should also avoid each late plan as sent (re-anchored, not
+    /// bent to its sender's sensed velocity), beside the bent copy that enters (31). Default no.
+    fn avoids_late_plans_as_sent(&self) -> bool {
+        false
+    }
 }
 
 #[cfg(test)]

@@ -42,6 +42,10 @@ pub struct AgentMessage {
     /// Hops from the leader of `reference` (0: the leader's own samples).
     #[serde(default)]
     pub hops: u32,
+    /// Set by a receiver on a copy it keeps for its collision terms only: a late plan as sent,
+    /// beside the copy bent to its sender's sensed velocity. Never sent.
+    #[serde(skip)]
+    pub collision_only: bool,
 }
 
 impl Clone for AgentMessage {
@@ -54,6 +58,7 @@ impl Clone for AgentMessage {
             states: self.states.clone(),
             reference: self.reference.clone(),
             hops: self.hops,
+            collision_only: self.collision_only,
         }
     }
 
@@ -66,6 +71,15 @@ impl Clone for AgentMessage {
         self.states.clone_from(&source.states);
         self.reference.clone_from(&source.reference);
         self.hops = source.hops;
+        self.collision_only = source.collision_only;
+    }
+}
+
+/// Makes `list[i]` a copy of `m` (reusing its buffers), or pushes one when `i` is the length.
+pub fn refill_one(list: &mut Vec<AgentMessage>, i: usize, m: &AgentMessage) {
+    match list.get_mut(i) {
+        Some(slot) => slot.clone_from(m),
+        None => list.push(m.clone()),
     }
 }
 
@@ -76,10 +90,7 @@ pub fn refill_inbox<'a>(
 ) {
     let mut n = 0;
     for m in messages {
-        match inbox.get_mut(n) {
-            Some(slot) => slot.clone_from(m),
-            None => inbox.push(m.clone()),
-        }
+        refill_one(inbox, n, m);
         n += 1;
     }
     inbox.truncate(n);
@@ -181,7 +192,7 @@ pub fn best_reference<'a>(inbox: &[&'a AgentMessage]) -> Option<&'a AgentMessage
     inbox
         .iter()
         .copied()
-        .filter(|m| !m.reference.is_empty())
+        .filter(|m| !m.reference.is_empty() && !m.collision_only)
         .min_by_key(|m| m.hops)
 }
 

@@ -130,13 +130,6 @@ pub struct Problem {
     active_start: Vec<usize>,
     /// The neighbours (inbox indices) not wholly out of reach, for the active sets.
     near_neighbours: Vec<usize>,
-    /// The stale-plan margin (see [`Problem::set_stale_margin`]), and which neighbours' plans are
-    /// stale this solve.
-    stale_margin: f64,
-    stale: Vec<bool>,
-    /// As `active_neighbours`, for the stale plans (radius `R_coll` + the stale margin).
-    active_stale: Vec<Vector2<f64>>,
-    stale_start: Vec<usize>,
     reach: Reach,
 }
 
@@ -232,10 +225,6 @@ impl Problem {
             active_neighbours: Vec::with_capacity(8 * n),
             active_start: vec![0; n + 1],
             near_neighbours: Vec::new(),
-            stale_margin: 0.0,
-            stale: Vec::new(),
-            active_stale: Vec::new(),
-            stale_start: vec![0; n + 1],
             reach: Reach::new(&model, n),
             model,
         })
@@ -277,13 +266,6 @@ impl Problem {
         self.anchored
     }
 
-    /// Adds `margin` (m) to the collision radius of neighbours whose plans are stale this solve
-    /// (SQP-DMPC's [`SqpSettings::stale_plan_margin`](crate::settings::SqpSettings)); `0`, a new
-    /// problem's value, treats them as fresh ones.
-    pub fn set_stale_margin(&mut self, margin: f64) {
-        self.stale_margin = margin.max(0.0);
-    }
-
     /// Smooths the kinks of the penalties (32)–(33) over a depth `width` (m), see
     /// [`DmpcSettings::pso_penalty_smoothing`]; `0`, a new problem's value, is the paper's.
     pub fn set_penalty_smoothing(&mut self, width: f64) {
@@ -302,7 +284,7 @@ impl Problem {
         (self.rate_weight, self.previous_torque)
     }
 
-    /// Number of neighbours heard this step.
+    /// Number of neighbour plans this step (collision-only copies included).
     pub fn neighbour_count(&self) -> usize {
         self.n_neighbours
     }
@@ -337,9 +319,10 @@ impl Problem {
     /// [`DmpcSettings::reference_relay_gain`].
     ///
     /// A message that starts at an older step than `obs.step` (a delayed one) is read shifted by
-    /// the difference, its last state held beyond its end. A robot that hears nobody and is not
-    /// the leader has no information about where to be (`N_i + d_i = 0` in (31)); it then holds
-    /// its current pose.
+    /// the difference, its last state held beyond its end. A message marked `collision_only` (a
+    /// late plan as sent, kept beside its bent copy) enters the collision terms (32) alone. A
+    /// robot that hears nobody and is not the leader has no information about where to be
+    /// (`N_i + d_i = 0` in (31)); it then holds its current pose.
     pub fn update(&mut self, obs: &Observation<'_>) {
         let n = self.horizon;
         let ts = self.model.params().sample_time;
@@ -363,16 +346,16 @@ impl Problem {
             .update(&self.x0.wheel_speeds, self.integrator, ts);
         let p0 = self.x0.pose.xy();
         // A neighbour all of whose positions lie farther than this gives no collision term.
-        let beyond = self.r_coll + self.stale_margin + self.reach.distance[n] + REACH_MARGIN;
+        let beyond = self.r_coll + self.reach.distance[n] + REACH_MARGIN;
         self.near_neighbours.clear();
-        self.stale.clear();
         // One message at a time (each read once, in cache), summed per step in inbox order.
         self.sums.clear();
         self.sums.resize(n, Vector3::zeros());
+        let mut formation = 0;
         for (j, msg) in obs.inbox.iter().enumerate() {
             let h_j = Vector2::new(msg.offset[0], msg.offset[1]);
-            self.stale
-                .push(self.stale_margin > 0.0 && msg.is_stale(obs.step));
+            let in_formation = !msg.collision_only;
+            formation += usize::from(in_formation);
             let inside = msg.states_after(obs.step, n);
             let first_heading = match inside {
                 Some(rows) => Some(rows[0][2]),
@@ -401,7 +384,9 @@ impl Problem {
                     NeighbourHeading::Trajectory => x[2],
                     NeighbourHeading::Hold => first_heading.unwrap_or(x[2]),
                 };
-                self.sums[s] += Vector3::new(p.x, p.y, wrap_angle(theta_j - theta_i));
+                if in_formation {
+                    self.sums[s] += Vector3::new(p.x, p.y, wrap_angle(theta_j - theta_i));
+                }
             }
             // The distance from p0 to the box of its positions bounds every one's from below
             // (exactly, in floating point too), and the reach grows with the step.
@@ -413,7 +398,7 @@ impl Problem {
         }
         for s in 0..n {
             let mut sum = self.sums[s];
-            let mut count = nn as f64;
+            let mut count = formation as f64;
             if let Some(reference) = obs.reference {
                 let t = if self.reference_preview {
                     obs.time + (s + 1) as f64 * ts
@@ -452,26 +437,18 @@ impl Problem {
             }
         }
         self.active_neighbours.clear();
-        self.active_stale.clear();
         for s in 0..n {
             self.active_start[s] = self.active_neighbours.len();
-            self.stale_start[s] = self.active_stale.len();
             let reach = self.reach.distance[s + 1];
             let row = &self.neighbour_positions[s * self.n_neighbours..(s + 1) * self.n_neighbours];
             for &j in &self.near_neighbours {
                 let q = row[j];
-                let r = self.neighbour_radius(j);
-                if !far((q - p0).norm(), r, reach) {
-                    if self.stale[j] {
-                        self.active_stale.push(q);
-                    } else {
-                        self.active_neighbours.push(q);
-                    }
+                if !far((q - p0).norm(), self.r_coll, reach) {
+                    self.active_neighbours.push(q);
                 }
             }
         }
         self.active_start[n] = self.active_neighbours.len();
-        self.stale_start[n] = self.active_stale.len();
     }
 
     /// Rolls the prediction model (27) out from `x(k)` under `u` (saturated), writing
@@ -537,11 +514,7 @@ impl Problem {
             c.control += torque.dot(&r.component_mul(&torque));
             let p = x.pose.xy();
             let near = &self.active_neighbours[self.active_start[s]..self.active_start[s + 1]];
-            c.collision += self.collision_sum(near, &p, self.r_coll);
-            if self.stale_start[n] > 0 {
-                let late = &self.active_stale[self.stale_start[s]..self.stale_start[s + 1]];
-                c.collision += self.collision_sum(late, &p, self.r_coll + self.stale_margin);
-            }
+            c.collision += self.collision_sum(near, &p);
             c.obstacle += self.obstacle_sum(&self.active_obstacles, &p);
         }
         c
@@ -556,19 +529,7 @@ impl Problem {
     /// `Σ_j J^c` (32) at predicted position `p = p(k+s+1|k)`.
     pub fn collision_penalty(&self, p: &Vector2<f64>, s: usize) -> f64 {
         let row = &self.neighbour_positions[s * self.n_neighbours..(s + 1) * self.n_neighbours];
-        (0..self.n_neighbours)
-            .map(|j| self.collision_sum(&row[j..=j], p, self.neighbour_radius(j)))
-            .sum()
-    }
-
-    /// The radius of neighbour `j`'s collision term (32) this solve: `R_coll` plus the margin,
-    /// and the stale-plan margin when its plan is stale.
-    pub fn neighbour_radius(&self, j: usize) -> f64 {
-        if self.stale.get(j).copied().unwrap_or(false) {
-            self.r_coll + self.stale_margin
-        } else {
-            self.r_coll
-        }
+        self.collision_sum(row, p)
     }
 
     /// `Σ_l J^o` (33) at predicted position `p`.
@@ -576,15 +537,15 @@ impl Problem {
         self.obstacle_sum(&self.obstacles, p)
     }
 
-    /// `Σ_j J^c` (32) at `p` over the neighbour positions `points`, of radius `r`.
+    /// `Σ_j J^c` (32) at `p` over the neighbour positions `points`.
     #[inline(always)]
-    fn collision_sum(&self, points: &[Vector2<f64>], p: &Vector2<f64>, r: f64) -> f64 {
-        let r2 = r * r;
+    fn collision_sum(&self, points: &[Vector2<f64>], p: &Vector2<f64>) -> f64 {
+        let r2 = self.r_coll * self.r_coll;
         let mut sum = 0.0;
         for q in points {
             let d2 = (p - q).norm_squared();
             if d2 <= r2 {
-                sum += self.k_coll * depth(r - d2.sqrt(), self.smoothing);
+                sum += self.k_coll * depth(self.r_coll - d2.sqrt(), self.smoothing);
             }
         }
         sum

@@ -382,6 +382,7 @@ fn translation_drift_follower_target_anchored_by_relayed_reference() {
             .collect(),
         reference: vec![[0.0, 0.0, 0.0]; 8],
         hops: 0,
+        collision_only: false,
     };
     let state = State::default();
     let obs = Observation {
@@ -484,43 +485,41 @@ fn the_rate_term_is_the_first_commands_squared_change_and_off_by_default() {
 }
 
 #[test]
-fn a_stale_plan_is_avoided_by_the_margin_more_and_a_fresh_one_not() {
-    // A robot at rest at the origin; a neighbour planned to stay 0.51 m east, just outside
-    // R_coll + safety margin (0.50 m), in a message built for step 3 (fresh at 3, stale at 4).
-    let msg = AgentMessage {
+fn a_collision_only_copy_is_avoided_but_is_no_formation_neighbour() {
+    // A follower at rest at the origin hears one plan 1 m east; a copy kept for collisions only
+    // sits 0.3 m east, inside R_coll + margin (0.5 m).
+    let plan_at = |x: f64, collision_only: bool| AgentMessage {
         sender: 2,
-        step: 3,
-        states: vec![[0.51, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]; 8],
+        step: 0,
+        states: vec![[x, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]; 8],
         controls: vec![[0.0; 4]; 7],
+        collision_only,
         ..Default::default()
     };
+    let (far, near) = (plan_at(1.0, false), plan_at(0.3, true));
     let state = State::default();
     let zero = vec![0.0; 28];
-    let collision = |step: u64, margin: f64| {
+    let solve = |inbox: &[&AgentMessage]| {
         let mut p = problem();
-        p.set_stale_margin(margin);
         p.update(&Observation {
             id: 1,
-            step,
+            step: 0,
             time: 0.0,
             state: &state,
             offset: [0.0, 0.0],
             reference: None,
-            inbox: &[&msg],
+            inbox,
             obstacles: &[],
         });
-        (
-            p.breakdown(&zero).collision,
-            p.collision_penalty(&Vector2::zeros(), 0),
-            p.neighbour_radius(0),
-        )
+        (p.desired()[0], p.breakdown(&zero).collision)
     };
+    let (alone, no_penalty) = solve(&[&far]);
+    let (with_copy, penalty) = solve(&[&far, &near]);
+    // (31) averages the formation plans only: the target stays 1 m east.
+    assert_eq!(alone, with_copy);
+    assert_relative_eq!(alone.x, 1.0, epsilon = 1e-12);
+    assert_eq!(no_penalty, 0.0);
+    // Seven steps 0.2 m inside the radius: K_coll · 0.2 each.
     let k = DmpcSettings::default().k_coll;
-    assert_eq!(collision(3, 0.02), (0.0, 0.0, 0.5));
-    assert_eq!(collision(4, 0.0), (0.0, 0.0, 0.5));
-    let (late, penalty, radius) = collision(4, 0.02);
-    assert_relative_eq!(radius, 0.52, epsilon = 1e-12);
-    // Seven steps at 0.01 m inside the widened radius: K_coll · 0.01 each.
-    assert_relative_eq!(late, 7.0 * k * 0.01, max_relative = 1e-9);
-    assert_relative_eq!(penalty, k * 0.01, max_relative = 1e-9);
+    assert_relative_eq!(penalty, 7.0 * k * 0.2, max_relative = 1e-9);
 }

@@ -21,10 +21,11 @@ pub struct SqpSettings {
     /// QP's working set (see the module docs). Default 0.25: more than a robot moves over the
     /// horizon between two iterations in practice.
     pub penalty_margin: f64,
-    /// Margin (m) added to the collision radius of a neighbour whose plan is stale (read more
-    /// than one step after it was built, a guess): SQP-DMPC's plans sit on the penalty's edge.
-    /// Default 0 (off); no effect on the paper's network (docs/paper-map.md, "Faults").
-    pub stale_plan_margin: f64,
+    /// With network faults, also avoid each late plan as sent (re-anchored at its sender's
+    /// sensed position, not bent to its velocity), beside the bent copy: SQP-DMPC's plans sit on
+    /// the penalty's edge of whichever guess they get. Default true; no effect on the paper's
+    /// network (docs/paper-map.md, "Faults").
+    pub late_plan_as_sent: bool,
     /// Armijo constant `σ` of the line search. Default 10⁻⁴.
     pub armijo: f64,
     /// Maximum halvings of the step in the line search. Default 12.
@@ -44,7 +45,7 @@ impl Default for SqpSettings {
             tolerance: 1e-8,
             warm_start: false,
             penalty_margin: 0.25,
-            stale_plan_margin: 0.0,
+            late_plan_as_sent: true,
             armijo: 1e-4,
             max_backtracks: 12,
             qp_max_iterations: 50,
@@ -68,9 +69,6 @@ impl SqpSettings {
         }
         if !(self.penalty_margin.is_finite() && self.penalty_margin >= 0.0) {
             return bad("sqp.penalty_margin", "a finite distance ≥ 0 (m)");
-        }
-        if !(self.stale_plan_margin.is_finite() && self.stale_plan_margin >= 0.0) {
-            return bad("sqp.stale_plan_margin", "a finite distance ≥ 0 (m)");
         }
         if !(self.armijo > 0.0 && self.armijo < 1.0) {
             return bad("sqp.armijo", "a value in (0, 1)");

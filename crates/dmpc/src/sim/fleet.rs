@@ -11,7 +11,7 @@
 use crate::agent::Agent;
 use crate::compensator::DriveCommand;
 use crate::controller::{Controller, Observation, SolveStatus};
-use crate::messages::{AgentMessage, RobotId, refill_inbox};
+use crate::messages::{AgentMessage, RobotId, refill_inbox, refill_one};
 use crate::obstacle::Obstacle;
 use crate::settings::ControllerKind;
 use crate::sim::error::SimError;
@@ -93,6 +93,9 @@ pub struct RobotAgent {
     reanchor: bool,
     reanchor_velocity: bool,
     reanchored: Vec<AgentMessage>,
+    /// Whether the controller also avoids late plans as sent, and those copies (collisions only).
+    as_sent: bool,
+    ghosts: Vec<AgentMessage>,
     /// The robots sensed at the previous step (their motion estimates the next), and the
     /// horizon's duration `N_p·t_s` (s).
     last_sensed: Vec<SensedRobot>,
@@ -113,6 +116,7 @@ impl RobotAgent {
         let spec = robot_spec(scenario, index)?;
         let model = RobotModel::new(scenario.robot.clone())?;
         let sample_time = model.params().sample_time;
+        let as_sent = controller.avoids_late_plans_as_sent();
         let mut agent = Agent::new(
             spec.id,
             spec.leader,
@@ -132,6 +136,8 @@ impl RobotAgent {
             reanchor: scenario.dmpc.reanchor_stale_plans,
             reanchor_velocity: scenario.dmpc.reanchor_velocity,
             reanchored: Vec::new(),
+            as_sent,
+            ghosts: Vec::new(),
             last_sensed: Vec::new(),
             last_step: None,
             horizon_time: scenario.dmpc.horizon as f64 * sample_time,
@@ -195,11 +201,13 @@ impl RobotAgent {
                 radius: self.sensed_radius + vx.hypot(vy) * half,
             });
         }
-        // Only with stale messages (a faulty network): the re-anchored copies, and their list.
+        // Only with stale messages (a faulty network): the re-anchored (and bent) copies, the
+        // copies as sent that the controller also avoids, and their list.
         let reanchored: Vec<&AgentMessage>;
         let mut inbox = input.inbox;
         if self.reanchor && inbox.iter().any(|m| m.is_stale(input.step)) {
             refill_inbox(&mut self.reanchored, input.inbox.iter().copied());
+            let mut ghosts = 0;
             for m in &mut self.reanchored {
                 if let Some(s) = input.sensed.iter().find(|s| s.id == m.sender)
                     && m.is_stale(input.step)
@@ -208,11 +216,17 @@ impl RobotAgent {
                     let velocity =
                         previous_sensed.and_then(|last| sensed_velocity(last, s, self.sample_time));
                     if let Some(v) = velocity.filter(|_| self.reanchor_velocity) {
+                        if self.as_sent {
+                            refill_one(&mut self.ghosts, ghosts, m);
+                            self.ghosts[ghosts].collision_only = true;
+                            ghosts += 1;
+                        }
                         m.rebend(input.step, v, self.sample_time);
                     }
                 }
             }
-            reanchored = self.reanchored.iter().collect();
+            self.ghosts.truncate(ghosts);
+            reanchored = self.reanchored.iter().chain(&self.ghosts).collect();
             inbox = &reanchored;
         }
         self.last_sensed.clear();

@@ -69,8 +69,7 @@ impl Solver {
         dmpc: &DmpcSettings,
         sqp: &SqpSettings,
     ) -> Result<Self, DmpcError> {
-        let mut problem = Problem::new(model.clone(), dmpc)?;
-        problem.set_stale_margin(sqp.stale_plan_margin);
+        let problem = Problem::new(model.clone(), dmpc)?;
         let n = problem.horizon();
         let nu = problem.dim();
         let (lower, upper) = (model.params().torque_min, model.params().torque_max);

@@ -326,6 +326,10 @@ impl Controller for SqpController {
         "sqp"
     }
 
+    fn avoids_late_plans_as_sent(&self) -> bool {
+        self.solver.settings.late_plan_as_sent
+    }
+
     fn solve(&mut self, obs: &Observation<'_>, plan: &mut Plan) -> SolveStats {
         self.solver.problem.update(obs);
         // The fallback: the previous solution shifted by one step, its last input repeated (24).

@@ -42,6 +42,7 @@ impl WorkingSet {
         let n = problem.horizon();
         let Weights {
             k_coll,
+            r_coll,
             k_obs,
             r_obs,
             ..
@@ -83,7 +84,6 @@ impl WorkingSet {
             for j in 0..problem.neighbour_count() {
                 let d = p - problem.neighbour_position(s, j);
                 let dist = d.norm();
-                let r_coll = problem.neighbour_radius(j);
                 if dist <= r_coll + margin {
                     let normal = if dist > 0.0 {
                         d / dist
