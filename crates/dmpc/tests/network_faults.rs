@@ -59,3 +59,76 @@ fn network_values_out_of_their_domain_name_the_field() {
         assert_eq!(err.field(), Some(path), "{}", err.message);
     }
 }
+
+/// PSO-DMPC that keeps every inbox it reads, asking for late plans as sent when `as_sent`.
+#[derive(Debug)]
+struct Recorder {
+    inner: mwmr_dmpc::PsoDmpc,
+    as_sent: bool,
+    inboxes: std::sync::Arc<std::sync::Mutex<Vec<(u64, Vec<mwmr_dmpc::AgentMessage>)>>>,
+}
+
+impl mwmr_dmpc::Controller for Recorder {
+    fn name(&self) -> &'static str {
+        "recorder"
+    }
+    fn solve(
+        &mut self,
+        obs: &mwmr_dmpc::Observation<'_>,
+        plan: &mut mwmr_dmpc::Plan,
+    ) -> mwmr_dmpc::SolveStats {
+        let inbox = obs.inbox.iter().map(|&m| m.clone()).collect();
+        self.inboxes
+            .lock()
+            .expect("not poisoned")
+            .push((obs.step, inbox));
+        self.inner.solve(obs, plan)
+    }
+    fn avoids_late_plans_as_sent(&self) -> bool {
+        self.as_sent
+    }
+}
+
+#[test]
+fn a_controller_that_asks_gets_each_late_plan_as_sent_beside_the_bent_one() {
+    let mut s = load_scenario("example1");
+    s.duration = 1.0;
+    s.network.delay_steps = 3;
+    let inboxes = |as_sent: bool| {
+        let log = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
+        let make = |_: usize, spec: &mwmr_dmpc::RobotSpec, model: mwmr_model::RobotModel| {
+            let inner = mwmr_dmpc::PsoDmpc::new(spec.id, model, &s.dmpc, &s.pso, 1)?;
+            let inboxes = std::sync::Arc::clone(&log);
+            Ok(Box::new(Recorder {
+                inner,
+                as_sent,
+                inboxes,
+            }) as Box<dyn mwmr_dmpc::Controller>)
+        };
+        mwmr_dmpc::run_with(&s, "recorder", 1, &make, &mut |_, _| true).expect("runs");
+        let seen = log.lock().expect("not poisoned").clone();
+        seen
+    };
+    assert!(
+        inboxes(false)
+            .iter()
+            .all(|(_, inbox)| inbox.iter().all(|m| !m.collision_only))
+    );
+    let (mut copies, mut bent) = (0, 0);
+    for (now, inbox) in inboxes(true) {
+        for copy in inbox.iter().filter(|m| m.collision_only) {
+            copies += 1;
+            // Beside it, the copy that enters (31): the same plan, bent from where its sender
+            // is sensed now on, and identical up to now.
+            let used = inbox
+                .iter()
+                .find(|m| !m.collision_only && m.sender == copy.sender)
+                .expect("the bent copy");
+            assert!(copy.is_stale(now) && used.step == copy.step);
+            let i = (now - copy.step) as usize;
+            assert_eq!(copy.states[..=i], used.states[..=i]);
+            bent += usize::from(copy.states[i + 1..] != used.states[i + 1..]);
+        }
+    }
+    assert!(copies > 0 && bent > 0, "{copies} copies, {bent} bent");
+}
