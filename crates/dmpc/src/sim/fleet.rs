@@ -95,7 +95,7 @@ pub struct RobotAgent {
     reanchored: Vec<AgentMessage>,
     /// Whether the controller also avoids late plans as sent, and those copies (collisions only).
     as_sent: bool,
-    ghosts: Vec<AgentMessage>,
+    as_sent_copies: Vec<AgentMessage>,
     /// The robots sensed at the previous step (their motion estimates the next), and the
     /// horizon's duration `N_p·t_s` (s).
     last_sensed: Vec<SensedRobot>,
@@ -137,7 +137,7 @@ impl RobotAgent {
             reanchor_velocity: scenario.dmpc.reanchor_velocity,
             reanchored: Vec::new(),
             as_sent,
-            ghosts: Vec::new(),
+            as_sent_copies: Vec::new(),
             last_sensed: Vec::new(),
             last_step: None,
             horizon_time: scenario.dmpc.horizon as f64 * sample_time,
@@ -207,7 +207,7 @@ impl RobotAgent {
         let mut inbox = input.inbox;
         if self.reanchor && inbox.iter().any(|m| m.is_stale(input.step)) {
             refill_inbox(&mut self.reanchored, input.inbox.iter().copied());
-            let mut ghosts = 0;
+            let mut copies = 0;
             for m in &mut self.reanchored {
                 if let Some(s) = input.sensed.iter().find(|s| s.id == m.sender)
                     && m.is_stale(input.step)
@@ -217,16 +217,16 @@ impl RobotAgent {
                         previous_sensed.and_then(|last| sensed_velocity(last, s, self.sample_time));
                     if let Some(v) = velocity.filter(|_| self.reanchor_velocity) {
                         if self.as_sent {
-                            refill_one(&mut self.ghosts, ghosts, m);
-                            self.ghosts[ghosts].collision_only = true;
-                            ghosts += 1;
+                            refill_one(&mut self.as_sent_copies, copies, m);
+                            self.as_sent_copies[copies].collision_only = true;
+                            copies += 1;
                         }
                         m.rebend(input.step, v, self.sample_time);
                     }
                 }
             }
-            self.ghosts.truncate(ghosts);
-            reanchored = self.reanchored.iter().chain(&self.ghosts).collect();
+            self.as_sent_copies.truncate(copies);
+            reanchored = self.reanchored.iter().chain(&self.as_sent_copies).collect();
             inbox = &reanchored;
         }
         self.last_sensed.clear();
