@@ -60,12 +60,15 @@ fn network_values_out_of_their_domain_name_the_field() {
     }
 }
 
+/// Every inbox a robot read, with its step.
+type Inboxes = Vec<(u64, Vec<mwmr_dmpc::AgentMessage>)>;
+
 /// PSO-DMPC that keeps every inbox it reads, asking for late plans as sent when `as_sent`.
 #[derive(Debug)]
 struct Recorder {
     inner: mwmr_dmpc::PsoDmpc,
     as_sent: bool,
-    inboxes: std::sync::Arc<std::sync::Mutex<Vec<(u64, Vec<mwmr_dmpc::AgentMessage>)>>>,
+    inboxes: std::sync::Arc<std::sync::Mutex<Inboxes>>,
 }
 
 impl mwmr_dmpc::Controller for Recorder {
@@ -106,8 +109,7 @@ fn a_controller_that_asks_gets_each_late_plan_as_sent_beside_the_bent_one() {
             }) as Box<dyn mwmr_dmpc::Controller>)
         };
         mwmr_dmpc::run_with(&s, "recorder", 1, &make, &mut |_, _| true).expect("runs");
-        let seen = log.lock().expect("not poisoned").clone();
-        seen
+        log.lock().expect("not poisoned").clone()
     };
     assert!(
         inboxes(false)

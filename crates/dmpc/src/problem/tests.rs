@@ -518,7 +518,7 @@ fn a_collision_only_copy_is_avoided_but_is_no_formation_neighbour() {
     // (31) averages the formation plans only: the target stays 1 m east.
     assert_eq!(alone, with_copy);
     assert_relative_eq!(alone.x, 1.0, epsilon = 1e-12);
-    assert_eq!(no_penalty, 0.0);
+    assert_relative_eq!(no_penalty, 0.0, epsilon = 1e-15);
     // Seven steps 0.2 m inside the radius: K_coll · 0.2 each.
     let k = DmpcSettings::default().k_coll;
     assert_relative_eq!(penalty, 7.0 * k * 0.2, max_relative = 1e-9);

@@ -241,6 +241,7 @@ mod tests {
                 .map(|c| [c[0], c[1], c[2]])
                 .collect(),
             hops: 2,
+            collision_only: false,
         };
         let state = State::new(
             Pose::new(v[1402], v[1403], v[1404]),
