@@ -38,7 +38,7 @@ use basis::Basis;
 use feedback::FeedbackLaw;
 use mwmr_model::{RobotModel, State};
 use mwmr_pso::PsoOptions;
-use scratch::{Scratch, Shape, with_scratch};
+use scratch::{Shape, with_scratch};
 
 mod basis;
 pub mod feedback;
@@ -55,7 +55,7 @@ pub struct PsoDmpc {
     seed: u64,
     warm_start: bool,
     problem: Problem,
-    /// The swarm's and the polish's scratch this controller solves in (held by the thread).
+    /// What fixes the scratch it solves in (the swarm, the polish's buffers; the thread's).
     shape: Shape,
     /// The previous optimum (flat, `4·N_p`); valid when `has_previous`.
     previous: Vec<f64>,
@@ -167,8 +167,8 @@ impl PsoDmpc {
             refine: (steps > 0 || cold_steps > 0).then_some((dmpc.horizon, steps, cold_steps)),
             params: problem.model().params().clone(),
         };
-        // Built here to check the options; this thread's first solve then finds it.
-        scratch::give(Box::new(Scratch::new(&shape, problem.model())?));
+        // Checks the options; this thread's first solve then finds the scratch.
+        scratch::prepare(&shape, problem.model())?;
         Ok(Self {
             id,
             seed,

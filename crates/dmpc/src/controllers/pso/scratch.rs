@@ -56,8 +56,21 @@ thread_local! {
     static SPARES: RefCell<Vec<Box<Scratch>>> = const { RefCell::new(Vec::new()) };
 }
 
+/// Checks that a scratch of `shape` can be made, leaving one in this thread's spares: a fleet's
+/// robots, built on one thread, then check their shared shape once.
+///
+/// ## Errors
+/// As [`Scratch::new`].
+pub(super) fn prepare(shape: &Shape, model: &RobotModel) -> Result<(), PsoError> {
+    let held = SPARES.with_borrow(|spares| spares.iter().any(|s| &s.shape == shape));
+    if !held {
+        give(Box::new(Scratch::new(shape, model)?));
+    }
+    Ok(())
+}
+
 /// Gives `scratch` to this thread's spares (the oldest dropped beyond [`MAX_SPARES`]).
-pub(super) fn give(scratch: Box<Scratch>) {
+fn give(scratch: Box<Scratch>) {
     SPARES.with_borrow_mut(|spares| {
         if spares.len() >= MAX_SPARES {
             spares.remove(0);
