@@ -128,8 +128,11 @@ pub struct Problem {
     /// `active_neighbours[active_start[s]..active_start[s + 1]]` for `x(k+s+1|k)`.
     active_neighbours: Vec<Vector2<f64>>,
     active_start: Vec<usize>,
-    /// The neighbours (inbox indices) not wholly out of reach, for the active sets.
-    near_neighbours: Vec<usize>,
+    /// The neighbours (inbox indices) not wholly out of reach, for the active sets, each with
+    /// whether its plan arrived late.
+    near_neighbours: Vec<(usize, bool)>,
+    /// The positions of late plans in the active sets, with their step `s` (for `x(k+s+1|k)`).
+    late_active: Vec<(usize, Vector2<f64>)>,
     reach: Reach,
 }
 
@@ -225,6 +228,7 @@ impl Problem {
             active_neighbours: Vec::with_capacity(8 * n),
             active_start: vec![0; n + 1],
             near_neighbours: Vec::new(),
+            late_active: Vec::new(),
             reach: Reach::new(&model, n),
             model,
         })
@@ -264,6 +268,28 @@ impl Problem {
     /// or a relayed estimate.
     pub fn anchored(&self) -> bool {
         self.anchored
+    }
+
+    /// Whether the plan `u` comes within `R_coll` + margin + `band` of a position of a late
+    /// neighbour plan (one read more than one step after it was built) at the same step.
+    pub fn near_late_plan(&self, u: &[f64], band: f64) -> bool {
+        let Some(&(last, _)) = self.late_active.last() else {
+            return false;
+        };
+        let r = self.r_coll + band;
+        let mut x = self.x0;
+        let mut late = self.late_active.iter().peekable();
+        for s in 0..=last {
+            x = self
+                .model
+                .predict_saturated(&x, &self.torque(u, s), self.integrator);
+            while let Some((_, q)) = late.next_if(|(t, _)| *t == s) {
+                if (x.pose.xy() - q).norm() < r {
+                    return true;
+                }
+            }
+        }
+        false
     }
 
     /// Smooths the kinks of the penalties (32)–(33) over a depth `width` (m), see
@@ -393,7 +419,7 @@ impl Problem {
             let gap = (lo - p0).sup(&(p0 - hi)).sup(&Vector2::zeros()).norm();
             let out_of_reach = gap > beyond;
             if !out_of_reach {
-                self.near_neighbours.push(j);
+                self.near_neighbours.push((j, msg.is_stale(obs.step)));
             }
         }
         for s in 0..n {
@@ -437,14 +463,18 @@ impl Problem {
             }
         }
         self.active_neighbours.clear();
+        self.late_active.clear();
         for s in 0..n {
             self.active_start[s] = self.active_neighbours.len();
             let reach = self.reach.distance[s + 1];
             let row = &self.neighbour_positions[s * self.n_neighbours..(s + 1) * self.n_neighbours];
-            for &j in &self.near_neighbours {
+            for &(j, late) in &self.near_neighbours {
                 let q = row[j];
                 if !far((q - p0).norm(), self.r_coll, reach) {
                     self.active_neighbours.push(q);
+                    if late {
+                        self.late_active.push((s, q));
+                    }
                 }
             }
         }

@@ -523,3 +523,43 @@ fn a_collision_only_copy_is_avoided_but_is_no_formation_neighbour() {
     let k = DmpcSettings::default().k_coll;
     assert_relative_eq!(penalty, 7.0 * k * 0.2, max_relative = 1e-9);
 }
+
+#[test]
+fn a_plan_is_near_a_late_plan_only_within_the_band_of_a_late_position() {
+    // A robot at rest at the origin holds still (zero torques); a neighbour's plan holds 0.52 m
+    // east, just outside R_coll + margin (0.5 m).
+    let msg = AgentMessage {
+        sender: 2,
+        step: 0,
+        states: vec![[0.52, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]; 8],
+        controls: vec![[0.0; 4]; 7],
+        ..Default::default()
+    };
+    let far = AgentMessage {
+        states: vec![[3.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]; 8],
+        ..msg.clone()
+    };
+    let state = State::default();
+    let zero = vec![0.0; 28];
+    let near = |m: &AgentMessage, step: u64, band: f64| {
+        let mut p = problem();
+        p.update(&Observation {
+            id: 1,
+            step,
+            time: 0.0,
+            state: &state,
+            offset: [0.0, 0.0],
+            reference: None,
+            inbox: &[m],
+            obstacles: &[],
+        });
+        p.near_late_plan(&zero, band)
+    };
+    // Read at the step it was built for, it is on time, whatever the band.
+    assert!(!near(&msg, 0, 0.25));
+    // Read three steps late: near within a 0.25 m band, not within 0.01 m.
+    assert!(near(&msg, 3, 0.25));
+    assert!(!near(&msg, 3, 0.01));
+    // A late plan 3 m away is out of reach.
+    assert!(!near(&far, 3, 0.25));
+}

@@ -152,6 +152,10 @@ pub struct DmpcSettings {
     /// damping; `0`: as a warm solve, at most 20, default 20 (docs/paper-map.md, "PSO search
     /// space").
     pub pso_cold_refine_steps: usize,
+    /// PSO-DMPC only: the polish is skipped where the swarm's plan comes within `R_coll` +
+    /// margin + this band (m) of a late neighbour plan (only with network faults); finite, ≥ 0,
+    /// default 0.25 (docs/paper-map.md, "Faults").
+    pub pso_late_polish_band: f64,
     /// A neighbour whose freshest message is older than this many steps is no longer a
     /// formation neighbour (only with network faults; docs/scenarios.md, `[network]`). Default 10.
     pub message_timeout_steps: u32,
@@ -207,6 +211,7 @@ impl Default for DmpcSettings {
             pso_rate_weight: 0.0,
             pso_refine_steps: 1,
             pso_cold_refine_steps: 20,
+            pso_late_polish_band: 0.25,
             message_timeout_steps: 10,
             reanchor_stale_plans: true,
             reanchor_velocity: true,

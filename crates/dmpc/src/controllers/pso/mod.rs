@@ -8,7 +8,8 @@
 //!    [`DmpcSettings::pso_basis`] and [`DmpcSettings::pso_blocks`] (the paper: the `4·N_p`
 //!    wheel torques), plus the rate term of [`DmpcSettings::pso_rate_weight`] when set;
 //! 3. a Gauss–Newton step polishes the best position ([`DmpcSettings::pso_refine_steps`],
-//!    `refine`), unless a neighbour's plan arrived late;
+//!    `refine`), unless the plan passes near a neighbour's plan that arrived late
+//!    ([`DmpcSettings::pso_late_polish_band`]);
 //! 4. the plan is the best position (saturated) and its rollout through the prediction model
 //!    (27), so `Plan::states[s] = x*(k+s|k)`.
 //!
@@ -74,6 +75,8 @@ pub struct PsoDmpc {
     line_search: bool,
     /// [`DmpcSettings::pso_rate_weight`].
     rate_weight: f64,
+    /// [`DmpcSettings::pso_late_polish_band`].
+    late_polish_band: f64,
 }
 
 impl PsoDmpc {
@@ -145,6 +148,12 @@ impl PsoDmpc {
             rate.is_finite() && rate >= 0.0,
             "a finite, non-negative weight",
         )?;
+        let late_polish_band = dmpc.pso_late_polish_band;
+        check(
+            "dmpc.pso_late_polish_band",
+            late_polish_band.is_finite() && late_polish_band >= 0.0,
+            "a finite, non-negative band in metres",
+        )?;
         check(
             "dmpc.pso_refine_steps",
             dmpc.pso_refine_steps <= MAX_REFINE_STEPS,
@@ -189,6 +198,7 @@ impl PsoDmpc {
             bounds: (lo, hi),
             line_search: dmpc.pso_line_search,
             rate_weight: rate,
+            late_polish_band,
         })
     }
 
@@ -243,8 +253,10 @@ impl Controller for PsoDmpc {
         let warm = &warm[..n_seeds];
         let problem = &self.problem;
         // A plan polished against late neighbour plans sits on the penalty's edge of
-        // positions that are guesses (docs/paper-map.md, "Faults"): left to the swarm.
-        let late = obs.inbox.iter().any(|m| m.is_stale(obs.step));
+        // positions that are guesses (docs/paper-map.md, "Faults"): left to the swarm where it
+        // passes near one.
+        let late_polish_band = self.late_polish_band;
+
         let (previous, bounds) = (&mut self.previous, self.bounds);
         let (line_search_on, shifted, u_scratch) =
             (self.line_search, &self.shifted, &mut self.scratch);
@@ -274,6 +286,7 @@ impl Controller for PsoDmpc {
                 cost = c;
                 evaluations += n;
             }
+            let late = problem.near_late_plan(previous, late_polish_band);
             if let Some(refiner) = sc.refiner.as_mut().filter(|_| !late) {
                 let (c, n) = refiner.refine(problem, previous, cost, bounds, cold);
                 cost = c;

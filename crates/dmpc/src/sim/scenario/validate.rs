@@ -106,6 +106,7 @@ impl Scenario {
         non_negative("dmpc.pso_feedback_slide", d.pso_feedback_slide)?;
         non_negative("dmpc.pso_penalty_smoothing", d.pso_penalty_smoothing)?;
         non_negative("dmpc.pso_rate_weight", d.pso_rate_weight)?;
+        non_negative("dmpc.pso_late_polish_band", d.pso_late_polish_band)?;
         for (field, steps) in [
             ("dmpc.pso_refine_steps", d.pso_refine_steps),
             ("dmpc.pso_cold_refine_steps", d.pso_cold_refine_steps),
