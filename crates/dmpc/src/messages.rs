@@ -170,6 +170,12 @@ impl AgentMessage {
         read_at(&self.reference, self.index(now, s), true)
     }
 
+    /// The relayed reference estimate at absolute step `step`, read as
+    /// [`reference_at`](Self::reference_at); `None` before the message's step or without one.
+    pub fn reference_at_step(&self, step: u64) -> Option<[f64; 3]> {
+        read_at(&self.reference, step.checked_sub(self.step)? as usize, true)
+    }
+
     /// The index of absolute step `now + s` in this message's series.
     fn index(&self, now: u64, s: usize) -> usize {
         (now.saturating_sub(self.step) as usize).saturating_add(s)

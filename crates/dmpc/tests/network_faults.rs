@@ -134,3 +134,55 @@ fn a_controller_that_asks_gets_each_late_plan_as_sent_beside_the_bent_one() {
     }
     assert!(copies > 0 && bent > 0, "{copies} copies, {bent} bent");
 }
+
+#[test]
+fn near_a_late_plan_the_polish_runs_only_where_the_robot_keeps_formation() {
+    // A leader at rest at the origin hears a neighbour whose plan holds 0.55 m north, on its
+    // slot (offset (0, 0.55)): 0.05 m outside R_coll + margin, inside the 0.25 m band.
+    use mwmr_dmpc::{
+        AgentMessage, Controller, DmpcSettings, Observation, Plan, PsoDmpc, Reference,
+    };
+    use mwmr_model::{RobotModel, RobotParams, State};
+    let s = load_scenario("example1");
+    let model = RobotModel::new(RobotParams::default()).expect("valid");
+    let state = State::default();
+    let evaluations = |reference_x: f64, built_for: u64| {
+        let mut c =
+            PsoDmpc::new(1, model.clone(), &DmpcSettings::default(), &s.pso, 9).expect("valid");
+        let reference = Reference::Line {
+            start: [reference_x, 0.0],
+            velocity: [0.0, 0.0],
+            heading: 0.0,
+        };
+        let msg = AgentMessage {
+            sender: 2,
+            step: built_for,
+            offset: [0.0, 0.55],
+            states: vec![[0.0, 0.55, 0.0, 0.0, 0.0, 0.0, 0.0]; 8],
+            controls: vec![[0.0; 4]; 7],
+            ..AgentMessage::default()
+        };
+        let obs = Observation {
+            id: 1,
+            step: 3,
+            time: 0.075,
+            state: &state,
+            offset: [0.0, 0.0],
+            reference: Some(&reference),
+            inbox: &[&msg],
+            obstacles: &[],
+        };
+        c.solve(&obs, &mut Plan::default()).evaluations
+    };
+    // On its slot, the late plan does not stop the polish; 0.2 m off it (beyond 0.05 m) it does,
+    // and with the same plan on time the polish runs again.
+    let (kept, late_away, on_time_away) = (
+        evaluations(0.0, 0),
+        evaluations(0.2, 0),
+        evaluations(0.2, 3),
+    );
+    assert!(late_away < kept, "{late_away} vs {kept}");
+    assert!(late_away < on_time_away, "{late_away} vs {on_time_away}");
+    // Left to the swarm, a solve costs the swarm's evaluations alone.
+    assert_eq!(late_away, s.pso.particles * s.pso.iterations);
+}

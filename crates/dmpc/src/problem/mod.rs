@@ -35,7 +35,7 @@ mod reach;
 
 use crate::controller::Observation;
 use crate::error::DmpcError;
-use crate::messages::best_reference;
+use crate::messages::{AgentMessage, best_reference};
 use crate::obstacle::Obstacle;
 use crate::settings::{DmpcSettings, NeighbourHeading};
 use mwmr_model::{Integrator, Pose, RobotModel, State, Torque, pose_error, wrap_angle};
@@ -133,6 +133,8 @@ pub struct Problem {
     near_neighbours: Vec<(usize, bool)>,
     /// The positions of late plans in the active sets, with their step `s` (for `x(k+s+1|k)`).
     late_active: Vec<(usize, Vector2<f64>)>,
+    /// See [`Problem::set_late_tail_reference`].
+    late_tail_reference: bool,
     reach: Reach,
 }
 
@@ -229,6 +231,7 @@ impl Problem {
             active_start: vec![0; n + 1],
             near_neighbours: Vec::new(),
             late_active: Vec::new(),
+            late_tail_reference: false,
             reach: Reach::new(&model, n),
             model,
         })
@@ -270,26 +273,31 @@ impl Problem {
         self.anchored
     }
 
-    /// Whether the plan `u` comes within `R_coll` + margin + `band` of a position of a late
-    /// neighbour plan (one read more than one step after it was built) at the same step.
-    pub fn near_late_plan(&self, u: &[f64], band: f64) -> bool {
+    /// The smallest distance, less `R_coll` + margin, from the plan `u` to a position of a
+    /// late neighbour plan at the same step; infinite when there is none within reach.
+    pub fn late_clearance(&self, u: &[f64]) -> f64 {
         let Some(&(last, _)) = self.late_active.last() else {
-            return false;
+            return f64::INFINITY;
         };
-        let r = self.r_coll + band;
         let mut x = self.x0;
         let mut late = self.late_active.iter().peekable();
+        let mut least = f64::INFINITY;
         for s in 0..=last {
             x = self
                 .model
                 .predict_saturated(&x, &self.torque(u, s), self.integrator);
             while let Some((_, q)) = late.next_if(|(t, _)| *t == s) {
-                if (x.pose.xy() - q).norm() < r {
-                    return true;
-                }
+                least = least.min((x.pose.xy() - q).norm() - self.r_coll);
             }
         }
-        false
+        least
+    }
+
+    /// Past its end, a late plan's positions in the collision terms go on with the
+    /// reference's motion (`true`, [`DmpcSettings::pso_late_tail_reference`]) or are held at its
+    /// last one (`false`, a new problem's value).
+    pub fn set_late_tail_reference(&mut self, on: bool) {
+        self.late_tail_reference = on;
     }
 
     /// Smooths the kinks of the penalties (32)–(33) over a depth `width` (m), see
@@ -378,6 +386,26 @@ impl Problem {
         self.sums.clear();
         self.sums.resize(n, Vector3::zeros());
         let mut formation = 0;
+        // Past its end a late plan's collision position at `x(k+s+1)` moves on with the
+        // reference from the plan's last step (`late_tail_reference`), else it is held there.
+        let reference_at = |step: u64| -> Option<Vector2<f64>> {
+            match (obs.reference, relayed) {
+                (Some(r), _) => {
+                    let p = r.pose(obs.time + (step as f64 - obs.step as f64) * ts);
+                    Some(Vector2::new(p.x, p.y))
+                }
+                (None, Some(m)) => m.reference_at_step(step).map(|r| Vector2::new(r[0], r[1])),
+                (None, None) => None,
+            }
+        };
+        let tail_shift = |msg: &AgentMessage, s: usize| -> Option<Vector2<f64>> {
+            let end = msg.step + (msg.states.len() as u64).checked_sub(1)?;
+            let at = obs.step + s as u64 + 1;
+            if !self.late_tail_reference || at <= end {
+                return None;
+            }
+            Some(reference_at(at)? - reference_at(end)?)
+        };
         for (j, msg) in obs.inbox.iter().enumerate() {
             let h_j = Vector2::new(msg.offset[0], msg.offset[1]);
             let in_formation = !msg.collision_only;
@@ -401,6 +429,11 @@ impl Problem {
                         msg.state_held_at(obs.step, s + 1).unwrap_or([0.0; 7]),
                     ),
                 };
+                let mut held = held;
+                if let Some(d) = tail_shift(msg, s) {
+                    held[0] += d.x;
+                    held[1] += d.y;
+                }
                 let q = Vector2::new(held[0], held[1]);
                 lo = lo.inf(&q);
                 hi = hi.sup(&q);

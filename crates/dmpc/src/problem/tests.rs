@@ -525,9 +525,9 @@ fn a_collision_only_copy_is_avoided_but_is_no_formation_neighbour() {
 }
 
 #[test]
-fn a_plan_is_near_a_late_plan_only_within_the_band_of_a_late_position() {
+fn the_late_clearance_measures_a_plan_against_late_positions_within_reach() {
     // A robot at rest at the origin holds still (zero torques); a neighbour's plan holds 0.52 m
-    // east, just outside R_coll + margin (0.5 m).
+    // east, 0.02 m outside R_coll + margin (0.5 m).
     let msg = AgentMessage {
         sender: 2,
         step: 0,
@@ -541,7 +541,7 @@ fn a_plan_is_near_a_late_plan_only_within_the_band_of_a_late_position() {
     };
     let state = State::default();
     let zero = vec![0.0; 28];
-    let near = |m: &AgentMessage, step: u64, band: f64| {
+    let clearance = |m: &AgentMessage, step: u64| {
         let mut p = problem();
         p.update(&Observation {
             id: 1,
@@ -553,13 +553,55 @@ fn a_plan_is_near_a_late_plan_only_within_the_band_of_a_late_position() {
             inbox: &[m],
             obstacles: &[],
         });
-        p.near_late_plan(&zero, band)
+        p.late_clearance(&zero)
     };
-    // Read at the step it was built for, it is on time, whatever the band.
-    assert!(!near(&msg, 0, 0.25));
-    // Read three steps late: near within a 0.25 m band, not within 0.01 m.
-    assert!(near(&msg, 3, 0.25));
-    assert!(!near(&msg, 3, 0.01));
-    // A late plan 3 m away is out of reach.
-    assert!(!near(&far, 3, 0.25));
+    // Read at the step it was built for, it is on time: no late position.
+    assert_eq!(clearance(&msg, 0), f64::INFINITY);
+    // Read three steps late: 0.02 m.
+    assert_relative_eq!(clearance(&msg, 3), 0.02, epsilon = 1e-12);
+    // A late plan 3 m away is out of this solve's reach.
+    assert_eq!(clearance(&far, 3), f64::INFINITY);
+}
+
+#[test]
+fn past_its_end_a_late_plan_moves_on_with_the_reference_or_is_held() {
+    // A leader at the origin whose reference runs east at 1 m/s hears a plan that ends, 3 steps
+    // late, 0.6 m north; its last 3 collision positions are past the end.
+    let msg = AgentMessage {
+        sender: 2,
+        step: 0,
+        states: vec![[0.0, 0.6, 0.0, 0.0, 0.0, 0.0, 0.0]; 8],
+        controls: vec![[0.0; 4]; 7],
+        ..Default::default()
+    };
+    let reference = Reference::Line {
+        start: [0.0, 0.0],
+        velocity: [1.0, 0.0],
+        heading: 0.0,
+    };
+    let state = State::default();
+    let positions = |on: bool| {
+        let mut p = problem();
+        p.set_late_tail_reference(on);
+        p.update(&Observation {
+            id: 1,
+            step: 3,
+            time: 0.075,
+            state: &state,
+            offset: [0.0, 0.0],
+            reference: Some(&reference),
+            inbox: &[&msg],
+            obstacles: &[],
+        });
+        p.neighbour_positions.clone()
+    };
+    let (held, moved) = (positions(false), positions(true));
+    let ts = RobotParams::default().sample_time;
+    for s in 0..7 {
+        assert_relative_eq!(held[s].x, 0.0, epsilon = 1e-12);
+        // x(k+s+1) is step 4 + s; the plan ends at step 7.
+        let past = (4 + s).saturating_sub(7) as f64;
+        assert_relative_eq!(moved[s].x, past * ts, epsilon = 1e-12);
+        assert_relative_eq!(moved[s].y, 0.6, epsilon = 1e-12);
+    }
 }

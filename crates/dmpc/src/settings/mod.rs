@@ -152,10 +152,20 @@ pub struct DmpcSettings {
     /// damping; `0`: as a warm solve, at most 20, default 20 (docs/paper-map.md, "PSO search
     /// space").
     pub pso_cold_refine_steps: usize,
-    /// PSO-DMPC only: the polish is skipped where the swarm's plan comes within `R_coll` +
-    /// margin + this band (m) of a late neighbour plan (only with network faults); finite, ≥ 0,
-    /// default 0.25 (docs/paper-map.md, "Faults").
+    /// PSO-DMPC only, network faults only: within `R_coll` + margin + this band (m) of a late
+    /// neighbour plan, the polish may not bring the plan closer to it than the swarm's plan;
+    /// finite, ≥ 0, default 0.25 (docs/paper-map.md, "Faults").
     pub pso_late_polish_band: f64,
+    /// PSO-DMPC only, network faults only: where the swarm's plan is within the band of a late
+    /// neighbour plan, the polish runs only if the robot is within this distance (m) of its
+    /// desired position `x^d(k+1)`: it sharpens formation keeping, and leaves a transient near a
+    /// guess to the swarm; finite, ≥ 0, default 0.05 (docs/paper-map.md, "Faults").
+    pub pso_late_polish_error: f64,
+    /// PSO-DMPC only, network faults only: past its end, a late neighbour plan's positions in
+    /// the collision terms (32) go on with the reference's motion from the plan's last step, as
+    /// a robot in formation moves; `false` holds them at its last position, as SQP-DMPC does.
+    /// Default true (docs/paper-map.md, "Faults").
+    pub pso_late_tail_reference: bool,
     /// A neighbour whose freshest message is older than this many steps is no longer a
     /// formation neighbour (only with network faults; docs/scenarios.md, `[network]`). Default 10.
     pub message_timeout_steps: u32,
@@ -212,6 +222,8 @@ impl Default for DmpcSettings {
             pso_refine_steps: 1,
             pso_cold_refine_steps: 20,
             pso_late_polish_band: 0.25,
+            pso_late_polish_error: 0.05,
+            pso_late_tail_reference: true,
             message_timeout_steps: 10,
             reanchor_stale_plans: true,
             reanchor_velocity: true,

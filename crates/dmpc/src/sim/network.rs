@@ -26,6 +26,10 @@ pub struct NetworkSettings {
     pub delay_steps: u32,
     /// A further uniform `0..=jitter` steps of delay per (message, receiver).
     pub delay_jitter_steps: u32,
+    /// Algorithm 1's initialisation (line 2), each robot's announcement of `x(0)`, is a
+    /// handshake done before the run: it reaches every robot in range at `k = 0`, neither lost
+    /// nor late. `false` sends it through the faulty radio like any plan. Default true.
+    pub reliable_start: bool,
 }
 
 impl Default for NetworkSettings {
@@ -34,6 +38,7 @@ impl Default for NetworkSettings {
             loss_probability: 0.0,
             delay_steps: 0,
             delay_jitter_steps: 0,
+            reliable_start: true,
         }
     }
 }
@@ -109,18 +114,27 @@ impl Network {
             for &j in heard {
                 let Some(msg) = outboxes[j] else { continue };
                 self.stats.sent += 1;
+                let handshake = msg.step == 0 && s.reliable_start;
                 let draw = network_draw(self.seed, msg.step, j, i);
-                let lost = (draw >> 11) as f64 * (1.0 / (1u64 << 53) as f64) < s.loss_probability;
+                let lost = !handshake
+                    && (draw >> 11) as f64 * (1.0 / (1u64 << 53) as f64) < s.loss_probability;
                 if lost {
                     self.stats.lost += 1;
                     continue;
                 }
-                let jitter = if s.delay_jitter_steps > 0 {
+                let jitter = if handshake {
+                    0
+                } else if s.delay_jitter_steps > 0 {
                     splitmix64(draw) % (u64::from(s.delay_jitter_steps) + 1)
                 } else {
                     0
                 };
-                let arrival = msg.step + u64::from(s.delay_steps) + jitter;
+                let delay = if handshake {
+                    0
+                } else {
+                    u64::from(s.delay_steps)
+                };
+                let arrival = msg.step + delay + jitter;
                 self.receivers[i].in_flight.push((arrival, j, msg.clone()));
             }
         }
@@ -196,6 +210,29 @@ mod tests {
         assert_eq!(net.stats.max_age_steps, 3);
         assert_eq!(net.stats.sent, 6);
         assert_eq!(net.stats.delivered, 2);
+    }
+
+    #[test]
+    fn the_initial_announcements_arrive_at_once_unless_the_start_is_unreliable() {
+        for reliable_start in [true, false] {
+            let settings = NetworkSettings {
+                loss_probability: 0.999_999,
+                delay_steps: 3,
+                reliable_start,
+                ..NetworkSettings::default()
+            };
+            let mut net = Network::new(&settings, &DmpcSettings::default(), 2, 1);
+            let adj = vec![vec![1], vec![0]];
+            let got = exchange(&mut net, 0, &[msg(0, 1), msg(0, 2)], &adj);
+            assert_eq!(got[0].len(), usize::from(reliable_start));
+            assert_eq!(got[1].len(), usize::from(reliable_start));
+            // The plans after it go through the faulty radio: all lost here.
+            for k in 1..=5 {
+                let got = exchange(&mut net, k, &[msg(k, 1), msg(k, 2)], &adj);
+                assert!(got[0].iter().all(|m| m.step == 0), "step {k}");
+            }
+            assert_eq!(net.stats.delivered, 2 * u64::from(reliable_start));
+        }
     }
 
     #[test]

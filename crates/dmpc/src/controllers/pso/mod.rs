@@ -75,8 +75,23 @@ pub struct PsoDmpc {
     line_search: bool,
     /// [`DmpcSettings::pso_rate_weight`].
     rate_weight: f64,
-    /// [`DmpcSettings::pso_late_polish_band`].
-    late_polish_band: f64,
+    late_polish: LatePolish,
+}
+
+/// When the polish may run near a late neighbour plan ([`DmpcSettings::pso_late_polish_band`],
+/// [`DmpcSettings::pso_late_polish_error`]).
+#[derive(Clone, Copy, Debug)]
+struct LatePolish {
+    band: f64,
+    error: f64,
+}
+
+impl LatePolish {
+    /// Whether the robot is farther than `error` from its desired position `x^d(k+1)`.
+    fn away(&self, problem: &Problem) -> bool {
+        let target = problem.desired()[0].xy();
+        (target - problem.initial_state().pose.xy()).norm() > self.error
+    }
 }
 
 impl PsoDmpc {
@@ -148,12 +163,20 @@ impl PsoDmpc {
             rate.is_finite() && rate >= 0.0,
             "a finite, non-negative weight",
         )?;
-        let late_polish_band = dmpc.pso_late_polish_band;
-        check(
-            "dmpc.pso_late_polish_band",
-            late_polish_band.is_finite() && late_polish_band >= 0.0,
-            "a finite, non-negative band in metres",
-        )?;
+        let late_polish = LatePolish {
+            band: dmpc.pso_late_polish_band,
+            error: dmpc.pso_late_polish_error,
+        };
+        for (field, v) in [
+            ("dmpc.pso_late_polish_band", late_polish.band),
+            ("dmpc.pso_late_polish_error", late_polish.error),
+        ] {
+            check(
+                field,
+                v.is_finite() && v >= 0.0,
+                "a finite, non-negative distance in metres",
+            )?;
+        }
         check(
             "dmpc.pso_refine_steps",
             dmpc.pso_refine_steps <= MAX_REFINE_STEPS,
@@ -165,6 +188,7 @@ impl PsoDmpc {
             "at most 20 steps",
         )?;
         problem.set_penalty_smoothing(w);
+        problem.set_late_tail_reference(dmpc.pso_late_tail_reference);
         let dim = problem.dim();
         let basis = Basis::new(dmpc);
         let zdim = basis.dim();
@@ -198,7 +222,7 @@ impl PsoDmpc {
             bounds: (lo, hi),
             line_search: dmpc.pso_line_search,
             rate_weight: rate,
-            late_polish_band,
+            late_polish,
         })
     }
 
@@ -252,10 +276,10 @@ impl Controller for PsoDmpc {
         let warm: [&[f64]; 2] = [&self.seeds[0], &self.seeds[1]];
         let warm = &warm[..n_seeds];
         let problem = &self.problem;
-        // A plan polished against late neighbour plans sits on the penalty's edge of
-        // positions that are guesses (docs/paper-map.md, "Faults"): left to the swarm where it
-        // passes near one.
-        let late_polish_band = self.late_polish_band;
+        // A plan polished against late neighbour plans sits on the penalty's edge of positions
+        // that are guesses (docs/paper-map.md, "Faults"): near one, the polish may not come
+        // closer than the swarm's plan, and runs only where the robot keeps its formation.
+        let late_polish = self.late_polish;
 
         let (previous, bounds) = (&mut self.previous, self.bounds);
         let (line_search_on, shifted, u_scratch) =
@@ -286,11 +310,19 @@ impl Controller for PsoDmpc {
                 cost = c;
                 evaluations += n;
             }
-            let late = problem.near_late_plan(previous, late_polish_band);
-            if let Some(refiner) = sc.refiner.as_mut().filter(|_| !late) {
-                let (c, n) = refiner.refine(problem, previous, cost, bounds, cold);
-                cost = c;
-                evaluations += n;
+            if let Some(refiner) = sc.refiner.as_mut() {
+                let (before, away) = (problem.late_clearance(previous), late_polish.away(problem));
+                if !(before < late_polish.band && away) {
+                    u_scratch.copy_from_slice(previous);
+                    let (c, n) = refiner.refine(problem, previous, cost, bounds, cold);
+                    evaluations += n;
+                    let after = problem.late_clearance(previous);
+                    if after < late_polish.band && after < before {
+                        previous.copy_from_slice(u_scratch);
+                    } else {
+                        cost = c;
+                    }
+                }
             }
             Some((cost, evaluations))
         });

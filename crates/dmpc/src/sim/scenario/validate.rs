@@ -107,6 +107,7 @@ impl Scenario {
         non_negative("dmpc.pso_penalty_smoothing", d.pso_penalty_smoothing)?;
         non_negative("dmpc.pso_rate_weight", d.pso_rate_weight)?;
         non_negative("dmpc.pso_late_polish_band", d.pso_late_polish_band)?;
+        non_negative("dmpc.pso_late_polish_error", d.pso_late_polish_error)?;
         for (field, steps) in [
             ("dmpc.pso_refine_steps", d.pso_refine_steps),
             ("dmpc.pso_cold_refine_steps", d.pso_cold_refine_steps),
