@@ -556,11 +556,11 @@ fn the_late_clearance_measures_a_plan_against_late_positions_within_reach() {
         p.late_clearance(&zero)
     };
     // Read at the step it was built for, it is on time: no late position.
-    assert_eq!(clearance(&msg, 0), f64::INFINITY);
+    assert!(clearance(&msg, 0).is_infinite());
     // Read three steps late: 0.02 m.
     assert_relative_eq!(clearance(&msg, 3), 0.02, epsilon = 1e-12);
     // A late plan 3 m away is out of this solve's reach.
-    assert_eq!(clearance(&far, 3), f64::INFINITY);
+    assert!(clearance(&far, 3).is_infinite());
 }
 
 #[test]
