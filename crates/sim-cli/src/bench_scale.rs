@@ -159,7 +159,7 @@ pub fn bench_scale(a: &BenchScaleArgs, threads: Option<usize>) -> Result<(), Str
     }
     if let Some(n) = a.one {
         let spacing = *a.spacing.first().ok_or("--spacing: one value")?;
-        println!("{}", line(&measure(n, spacing, a.duration)?));
+        outln!("{}", line(&measure(n, spacing, a.duration)?));
         return Ok(());
     }
     let exe = std::env::current_exe().map_err(|e| format!("cannot find this program: {e}"))?;
@@ -167,15 +167,15 @@ pub fn bench_scale(a: &BenchScaleArgs, threads: Option<usize>) -> Result<(), Str
     if a.large {
         sizes.push(10_000);
     }
-    println!(
+    outln!(
         "PSO-DMPC defaults, generated grids (`mwmr-sim generate --formation grid`), {} s simulated, t_s = 25 ms, {} cores",
         a.duration,
         std::thread::available_parallelism().map_or(1, usize::from)
     );
-    println!(
+    outln!(
         "| robots | spacing (m) | runs | wall (s, median run) | real-time factor | µs per agent-step (mean) | p99 | neighbours per robot | peak memory (MiB) | wall per robot-step (µs) |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|---|");
+    outln!("|---|---|---|---|---|---|---|---|---|---|");
     for &spacing in &a.spacing {
         for &n in &sizes {
             let out = Command::new(&exe)
@@ -198,7 +198,7 @@ pub fn bench_scale(a: &BenchScaleArgs, threads: Option<usize>) -> Result<(), Str
                 )
             })?;
             let steps = (a.duration / 0.025).round().max(1.0);
-            println!(
+            outln!(
                 "| {} | {} | {} | {:.2} | {:.2}× | {:.0} | {:.0} | {:.1} | {:.0} | {:.1} |",
                 f.robots,
                 f.spacing,

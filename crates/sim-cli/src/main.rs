@@ -3,6 +3,27 @@
 //!
 //! Exit codes: 0 success, 2 bad input or usage, 1 a failure during a run, 130 interrupted.
 
+/// `println!` that ends the program quietly when stdout is closed (`mwmr-sim run --json | head`)
+/// instead of panicking.
+macro_rules! outln {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        if writeln!(std::io::stdout(), $($arg)*).is_err() {
+            std::process::exit(0);
+        }
+    }};
+}
+
+/// `print!` as [`outln!`].
+macro_rules! out {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        if write!(std::io::stdout(), $($arg)*).is_err() {
+            std::process::exit(0);
+        }
+    }};
+}
+
 mod bench_scale;
 #[cfg(feature = "zenoh")]
 mod distributed;
@@ -234,7 +255,7 @@ fn cmd_generate(a: &generate::GenerateArgs) -> Result<(), Failure> {
             })?;
             output::write_atomic(dir, name, text.as_bytes()).map_err(Failure::Run)?;
         }
-        None => print!("{text}"),
+        None => out!("{text}"),
     }
     Ok(())
 }
@@ -242,7 +263,7 @@ fn cmd_generate(a: &generate::GenerateArgs) -> Result<(), Failure> {
 fn cmd_validate(path: &std::path::Path) -> Result<(), Failure> {
     let (s, warnings) = load(path)?;
     print_warnings(path, &warnings);
-    println!(
+    outln!(
         "{}: valid: scenario `{}`, {} robots, {} obstacles, {} s ({} steps), {} formation change(s)",
         path.display(),
         s.name,
@@ -311,7 +332,7 @@ fn cmd_run(a: &RunArgs) -> Result<(), Failure> {
         let text = serde_json::to_string_pretty(&record.summary)
             .context("serialising the summary")
             .map_err(Failure::Run)?;
-        println!("{text}");
+        outln!("{text}");
     } else {
         print_summary(&record);
         if let Some(dir) = &a.out {
@@ -320,10 +341,10 @@ fn cmd_run(a: &RunArgs) -> Result<(), Failure> {
                 .copied()
                 .filter(|n| n.ends_with(".svg"))
                 .collect();
-            println!("wrote {} files to {}", written.len(), dir.display());
-            println!("  plots (SVG): {}", plots.join(", "));
+            outln!("wrote {} files to {}", written.len(), dir.display());
+            outln!("  plots (SVG): {}", plots.join(", "));
             if written.contains(&"animation.html") {
-                println!("  animation: animation.html (open it in a browser)");
+                outln!("  animation: animation.html (open it in a browser)");
             }
         }
     }
@@ -402,36 +423,49 @@ fn opt(v: Option<f64>, unit: &str) -> String {
 
 fn print_summary(r: &RunRecord) {
     let s: &Summary = &r.summary;
-    println!(
+    outln!(
         "scenario {} | controller {} | seed {} | {} robots | {} steps",
-        s.scenario, s.controller, s.seed, s.robots, s.steps
+        s.scenario,
+        s.controller,
+        s.seed,
+        s.robots,
+        s.steps
     );
-    println!(
+    outln!(
         "RMS error (52):      x {:.4} m   y {:.4} m   θ {:.4} rad",
-        s.rms.x, s.rms.y, s.rms.theta
+        s.rms.x,
+        s.rms.y,
+        s.rms.theta
     );
-    println!(
+    outln!(
         "consensus (53):      mean {:.4e}   final {:.4e}   max {:.4e} m²",
-        s.consensus_error.mean, s.consensus_error.final_, s.consensus_error.max
+        s.consensus_error.mean,
+        s.consensus_error.final_,
+        s.consensus_error.max
     );
-    println!(
+    outln!(
         "min robot distance:  {}   min obstacle clearance: {}",
         opt(s.min_robot_distance, "m"),
         opt(s.min_obstacle_clearance, "m")
     );
-    println!(
+    outln!(
         "safety violations:   {}   solver fallbacks: {}",
-        s.safety_violations, s.solver_fallbacks
+        s.safety_violations,
+        s.solver_fallbacks
     );
-    println!(
+    outln!(
         "commands:            mean |Δτ| {:.3} N·m per step   max wheel speed {:.0} rad/s",
-        s.control.mean_abs_torque_change, s.control.max_wheel_speed
+        s.control.mean_abs_torque_change,
+        s.control.max_wheel_speed
     );
-    println!(
+    outln!(
         "solve time per step: mean {:.0} µs   p50 {:.0}   p99 {:.0}   max {:.0}",
-        s.solve_time_us.mean, s.solve_time_us.p50, s.solve_time_us.p99, s.solve_time_us.max
+        s.solve_time_us.mean,
+        s.solve_time_us.p50,
+        s.solve_time_us.p99,
+        s.solve_time_us.max
     );
-    println!("wall time:           {:.2} s", s.wall_time_s);
+    outln!("wall time:           {:.2} s", s.wall_time_s);
 }
 
 fn cmd_compare(a: &CompareArgs) -> Result<(), Failure> {
@@ -474,7 +508,7 @@ fn cmd_compare(a: &CompareArgs) -> Result<(), Failure> {
         let text = serde_json::to_string_pretty(&comparison)
             .context("serialising the comparison")
             .map_err(Failure::Run)?;
-        println!("{text}");
+        outln!("{text}");
     } else {
         print_comparison(&comparison);
     }
@@ -494,16 +528,18 @@ fn ms(v: Option<MeanStd>) -> String {
 fn print_comparison(c: &Comparison) {
     let n = c.seeds.len();
     match &c.paper {
-        Some(p) => println!(
+        Some(p) => outln!(
             "scenario {}: RMS tracking errors (52), mean ± std over {n} seed(s); paper: Table {} (Example {})",
-            c.scenario, p.table, p.example
+            c.scenario,
+            p.table,
+            p.example
         ),
-        None => println!(
+        None => outln!(
             "scenario {}: RMS tracking errors (52), mean ± std over {n} seed(s)",
             c.scenario
         ),
     }
-    println!(
+    outln!(
         "{:<5} {:>17} {:>8} {:>17} {:>8} {:>17} {:>8} {:>6} {:>8}",
         "ctrl",
         "RMS x (m)",
@@ -522,7 +558,7 @@ fn print_comparison(c: &Comparison) {
                 .map_or_else(|| "—".to_owned(), |r| format!("{:.4}", f(r)))
         };
         if s.completed == 0 {
-            println!(
+            outln!(
                 "{:<5} FAILED ({} run(s)): {}",
                 s.controller.as_str(),
                 s.failed,
@@ -530,7 +566,7 @@ fn print_comparison(c: &Comparison) {
             );
             continue;
         }
-        println!(
+        outln!(
             "{:<5} {:>17} {:>8} {:>17} {:>8} {:>17} {:>8} {:>6} {:>8}",
             s.controller.as_str(),
             ms(s.rms_x),
@@ -545,7 +581,7 @@ fn print_comparison(c: &Comparison) {
                 .map_or_else(|| "—".into(), |m| format!("{:.1}", m.mean)),
         );
         if s.failed > 0 {
-            println!(
+            outln!(
                 "      {} run(s) failed: {}",
                 s.failed,
                 s.error.as_deref().unwrap_or("unknown error")

@@ -424,3 +424,20 @@ fn threads_change_nothing_but_the_time_and_bad_counts_exit_2() {
         );
     }
 }
+
+#[test]
+fn a_closed_stdout_ends_the_program_quietly() {
+    // `mwmr-sim validate … | head -0`: the reader is gone before the first line is written.
+    let p = root().join("scenarios/example1.toml");
+    let mut child = bin()
+        .args(["validate", p.to_str().expect("utf-8 path")])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("the binary runs");
+    drop(child.stdout.take());
+    let out = child.wait_with_output().expect("it ends");
+    let err = text(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(out.status.success(), "{:?}: {err}", out.status);
+}
