@@ -266,6 +266,8 @@ fn nested_settings_are_validated_with_their_paths() {
     assert_eq!(e.field(), Some("dmpc.pso_late_polish_band"));
     let e = err(&format!("{MINIMAL}\n[dmpc]\npso_late_polish_error = nan\n"));
     assert_eq!(e.field(), Some("dmpc.pso_late_polish_error"));
+    let e = err(&format!("{MINIMAL}\n[dmpc]\nsensed_velocity_time = 1e9\n"));
+    assert_eq!(e.field(), Some("dmpc.sensed_velocity_time"));
     let e = err(&format!("{MINIMAL}\n[dmpc]\npso_refine_steps = 1000000\n"));
     assert_eq!(e.field(), Some("dmpc.pso_refine_steps"));
     let e = err(&format!("{MINIMAL}\n[dmpc]\npso_cold_refine_steps = 21\n"));

@@ -177,6 +177,11 @@ pub struct DmpcSettings {
     /// (its last two sensed positions) and the plan's own velocity now, growing along the plan
     /// (default true; docs/paper-map.md, "Faults"). Only with `reanchor_stale_plans`.
     pub reanchor_velocity: bool,
+    /// Time constant (s) of the smoothing of a sensed robot's velocity (from its last two
+    /// sensed positions), used by the bend and by a robot sensed without a plan; `0` (default)
+    /// takes it as measured. With `[sensing]` noise σ the raw estimate carries about
+    /// `√2 σ / t_s` of noise (docs/paper-map.md, "Faults"). Finite, ≥ 0, ≤ 10.
+    pub sensed_velocity_time: f64,
 }
 
 /// How a neighbour's assumed heading enters the desired state (31)
@@ -227,6 +232,7 @@ impl Default for DmpcSettings {
             message_timeout_steps: 10,
             reanchor_stale_plans: true,
             reanchor_velocity: true,
+            sensed_velocity_time: 0.0,
         }
     }
 }

@@ -101,6 +101,11 @@ pub struct RobotAgent {
     last_sensed: Vec<SensedRobot>,
     last_step: Option<u64>,
     horizon_time: f64,
+    /// [`DmpcSettings::sensed_velocity_time`](crate::DmpcSettings::sensed_velocity_time), and
+    /// the sensed robots' velocities this step and the last.
+    velocity_time: f64,
+    velocities: Vec<(RobotId, [f64; 2])>,
+    last_velocities: Vec<(RobotId, [f64; 2])>,
 }
 
 impl RobotAgent {
@@ -141,6 +146,9 @@ impl RobotAgent {
             last_sensed: Vec::new(),
             last_step: None,
             horizon_time: scenario.dmpc.horizon as f64 * sample_time,
+            velocity_time: scenario.dmpc.sensed_velocity_time,
+            velocities: Vec::new(),
+            last_velocities: Vec::new(),
         })
     }
 
@@ -174,6 +182,30 @@ impl RobotAgent {
         self.agent.initial_message(state, offset)
     }
 
+    /// This step's velocity of each robot sensed now and at the previous step: from its last two
+    /// sensed positions, smoothed with time constant `velocity_time` (0: as measured).
+    fn estimate_velocities(&mut self, consecutive: bool, sensed: &[SensedRobot]) {
+        std::mem::swap(&mut self.velocities, &mut self.last_velocities);
+        self.velocities.clear();
+        if !consecutive {
+            return;
+        }
+        let a = self.sample_time / (self.velocity_time + self.sample_time);
+        for s in sensed {
+            let Some(raw) = sensed_velocity(&self.last_sensed, s, self.sample_time) else {
+                continue;
+            };
+            let v = match velocity_of(&self.last_velocities, s.id) {
+                Some(prev) if self.velocity_time > 0.0 => [
+                    prev[0] + a * (raw[0] - prev[0]),
+                    prev[1] + a * (raw[1] - prev[1]),
+                ],
+                _ => raw,
+            };
+            self.velocities.push((s.id, v));
+        }
+    }
+
     /// Solves step `input.step` and builds the next message.
     pub fn answer(&mut self, scenario: &Scenario, input: &AgentInput<'_>) -> AgentReply {
         let time = input.step as f64 * self.sample_time;
@@ -187,14 +219,12 @@ impl RobotAgent {
         self.obstacles.truncate(scenario.obstacles.len());
         let consecutive = self.last_step == input.step.checked_sub(1);
         // What it sensed at the previous step, if this step follows it.
-        let previous_sensed = consecutive.then_some(self.last_sensed.as_slice());
+        self.estimate_velocities(consecutive, input.sensed);
         for s in input.sensed {
             if input.inbox.iter().any(|m| m.sender == s.id) {
                 continue;
             }
-            let [vx, vy] = previous_sensed
-                .and_then(|last| sensed_velocity(last, s, self.sample_time))
-                .unwrap_or([0.0; 2]);
+            let [vx, vy] = velocity_of(&self.velocities, s.id).unwrap_or([0.0; 2]);
             let half = 0.5 * self.horizon_time;
             self.obstacles.push(Obstacle::Circle {
                 center: [s.position[0] + vx * half, s.position[1] + vy * half],
@@ -213,8 +243,7 @@ impl RobotAgent {
                     && m.is_stale(input.step)
                 {
                     m.reanchor(input.step, s.position);
-                    let velocity =
-                        previous_sensed.and_then(|last| sensed_velocity(last, s, self.sample_time));
+                    let velocity = velocity_of(&self.velocities, s.id);
                     if let Some(v) = velocity.filter(|_| self.reanchor_velocity) {
                         if self.as_sent {
                             refill_one(&mut self.as_sent_copies, copies, m);
@@ -254,6 +283,11 @@ impl RobotAgent {
             fallback: out.stats.status == SolveStatus::Fallback,
         }
     }
+}
+
+/// The velocity estimated for robot `id`, if any.
+fn velocity_of(list: &[(RobotId, [f64; 2])], id: RobotId) -> Option<[f64; 2]> {
+    list.iter().find(|(j, _)| *j == id).map(|(_, v)| *v)
 }
 
 /// The velocity of sensed robot `s` from its position in `last` (sensed `dt` earlier), if it
@@ -318,5 +352,55 @@ impl Fleet for MemoryFleet<'_> {
                 *reply = input.as_ref().map(|i| agent.answer(scenario, i));
             });
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::run::build_controller;
+    use crate::{ControllerKind, Scenario};
+
+    fn agent(velocity_time: f64) -> RobotAgent {
+        let text = include_str!("../../../../scenarios/example1.toml");
+        let mut s = Scenario::from_toml_str(text, "example1.toml").expect("valid");
+        s.dmpc.sensed_velocity_time = velocity_time;
+        let model = RobotModel::new(s.robot.clone()).expect("valid");
+        let c = build_controller(ControllerKind::Pid, &s, 1, model, 1).expect("valid");
+        RobotAgent::new(&s, 0, c).expect("valid")
+    }
+
+    #[test]
+    fn a_sensed_velocity_is_smoothed_over_its_time_constant() {
+        // Robot 2 moves east at 1 m/s, sensed with ±1 cm of alternating error: one step apart
+        // the positions give 1 ± 0.8 m/s (t_s = 0.025 s).
+        let dt = mwmr_model::RobotParams::default().sample_time;
+        let sensed = |k: u32| SensedRobot {
+            id: 2,
+            position: [
+                f64::from(k) * dt + if k.is_multiple_of(2) { 0.01 } else { -0.01 },
+                0.0,
+            ],
+        };
+        for (tau, smooth) in [(0.0, false), (0.25, true)] {
+            let mut a = agent(tau);
+            a.last_sensed = vec![sensed(0)];
+            let mut largest: f64 = 0.0;
+            for k in 1..=80 {
+                a.estimate_velocities(true, &[sensed(k)]);
+                let v = velocity_of(&a.velocities, 2).expect("sensed twice");
+                if k > 40 {
+                    largest = largest.max((v[0] - 1.0).abs());
+                }
+                a.last_sensed = vec![sensed(k)];
+            }
+            // As measured the error is the noise's 0.8 m/s; smoothed it is under 0.1 m/s.
+            let bound = if smooth { 0.1 } else { 0.79 };
+            assert_eq!(largest < bound, smooth, "τ = {tau}: error up to {largest}");
+        }
+        // Not sensed at the previous step: no estimate.
+        let mut a = agent(0.25);
+        a.estimate_velocities(false, &[sensed(1)]);
+        assert!(a.velocities.is_empty());
     }
 }

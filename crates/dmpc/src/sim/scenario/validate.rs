@@ -108,6 +108,8 @@ impl Scenario {
         non_negative("dmpc.pso_rate_weight", d.pso_rate_weight)?;
         non_negative("dmpc.pso_late_polish_band", d.pso_late_polish_band)?;
         non_negative("dmpc.pso_late_polish_error", d.pso_late_polish_error)?;
+        non_negative("dmpc.sensed_velocity_time", d.sensed_velocity_time)?;
+        within("dmpc.sensed_velocity_time", d.sensed_velocity_time, 10.0)?;
         for (field, steps) in [
             ("dmpc.pso_refine_steps", d.pso_refine_steps),
             ("dmpc.pso_cold_refine_steps", d.pso_cold_refine_steps),
