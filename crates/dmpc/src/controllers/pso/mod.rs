@@ -8,8 +8,9 @@
 //!    [`DmpcSettings::pso_basis`] and [`DmpcSettings::pso_blocks`] (the paper: the `4·N_p`
 //!    wheel torques), plus the rate term of [`DmpcSettings::pso_rate_weight`] when set;
 //! 3. a Gauss–Newton step polishes the best position ([`DmpcSettings::pso_refine_steps`],
-//!    `refine`), unless the plan passes near a neighbour's plan that arrived late
-//!    ([`DmpcSettings::pso_late_polish_band`]);
+//!    `refine`); near a neighbour's plan that arrived late it runs only where the robot keeps
+//!    formation, and may not come closer to that plan than the swarm's
+//!    ([`DmpcSettings::pso_late_polish_band`], [`DmpcSettings::pso_late_polish_error`]);
 //! 4. the plan is the best position (saturated) and its rollout through the prediction model
 //!    (27), so `Plan::states[s] = x*(k+s|k)`.
 //!
