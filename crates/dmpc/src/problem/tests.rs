@@ -484,6 +484,25 @@ fn the_rate_term_is_the_first_commands_squared_change_and_off_by_default() {
     assert_relative_eq!(p.cost(&u), with.total(), epsilon = 1e-9);
 }
 
+/// The observation of robot 1 at rest at the origin (offset 0, no obstacles) at `step`.
+fn at_origin<'a>(
+    state: &'a State,
+    step: u64,
+    reference: Option<&'a Reference>,
+    inbox: &'a [&'a AgentMessage],
+) -> Observation<'a> {
+    Observation {
+        id: 1,
+        step,
+        time: step as f64 * RobotParams::default().sample_time,
+        state,
+        offset: [0.0, 0.0],
+        reference,
+        inbox,
+        obstacles: &[],
+    }
+}
+
 #[test]
 fn a_collision_only_copy_is_avoided_but_is_no_formation_neighbour() {
     // A follower at rest at the origin hears one plan 1 m east; a copy kept for collisions only
@@ -501,16 +520,7 @@ fn a_collision_only_copy_is_avoided_but_is_no_formation_neighbour() {
     let zero = vec![0.0; 28];
     let solve = |inbox: &[&AgentMessage]| {
         let mut p = problem();
-        p.update(&Observation {
-            id: 1,
-            step: 0,
-            time: 0.0,
-            state: &state,
-            offset: [0.0, 0.0],
-            reference: None,
-            inbox,
-            obstacles: &[],
-        });
+        p.update(&at_origin(&state, 0, None, inbox));
         (p.desired()[0], p.breakdown(&zero).collision)
     };
     let (alone, no_penalty) = solve(&[&far]);
@@ -543,16 +553,7 @@ fn the_late_clearance_measures_a_plan_against_late_positions_within_reach() {
     let zero = vec![0.0; 28];
     let clearance = |m: &AgentMessage, step: u64| {
         let mut p = problem();
-        p.update(&Observation {
-            id: 1,
-            step,
-            time: 0.0,
-            state: &state,
-            offset: [0.0, 0.0],
-            reference: None,
-            inbox: &[m],
-            obstacles: &[],
-        });
+        p.update(&at_origin(&state, step, None, &[m]));
         p.late_clearance(&zero)
     };
     // Read at the step it was built for, it is on time: no late position.
@@ -583,16 +584,7 @@ fn past_its_end_a_late_plan_moves_on_with_the_reference_or_is_held() {
     let positions = |on: bool| {
         let mut p = problem();
         p.set_late_tail_reference(on);
-        p.update(&Observation {
-            id: 1,
-            step: 3,
-            time: 0.075,
-            state: &state,
-            offset: [0.0, 0.0],
-            reference: Some(&reference),
-            inbox: &[&msg],
-            obstacles: &[],
-        });
+        p.update(&at_origin(&state, 3, Some(&reference), &[&msg]));
         p.neighbour_positions.clone()
     };
     let (held, moved) = (positions(false), positions(true));

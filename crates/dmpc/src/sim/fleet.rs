@@ -218,7 +218,7 @@ impl RobotAgent {
         // (from its last two sensed positions; at rest when first sensed).
         self.obstacles.truncate(scenario.obstacles.len());
         let consecutive = self.last_step == input.step.checked_sub(1);
-        // What it sensed at the previous step, if this step follows it.
+        // The sensed robots' velocities, if this step follows the last one it sensed at.
         self.estimate_velocities(consecutive, input.sensed);
         for s in input.sensed {
             if input.inbox.iter().any(|m| m.sender == s.id) {

@@ -114,27 +114,23 @@ impl Network {
             for &j in heard {
                 let Some(msg) = outboxes[j] else { continue };
                 self.stats.sent += 1;
-                let handshake = msg.step == 0 && s.reliable_start;
+                // The start's handshake (Algorithm 1, line 2) is neither lost nor late.
+                if msg.step == 0 && s.reliable_start {
+                    self.receivers[i].in_flight.push((0, j, msg.clone()));
+                    continue;
+                }
                 let draw = network_draw(self.seed, msg.step, j, i);
-                let lost = !handshake
-                    && (draw >> 11) as f64 * (1.0 / (1u64 << 53) as f64) < s.loss_probability;
+                let lost = (draw >> 11) as f64 * (1.0 / (1u64 << 53) as f64) < s.loss_probability;
                 if lost {
                     self.stats.lost += 1;
                     continue;
                 }
-                let jitter = if handshake {
-                    0
-                } else if s.delay_jitter_steps > 0 {
+                let jitter = if s.delay_jitter_steps > 0 {
                     splitmix64(draw) % (u64::from(s.delay_jitter_steps) + 1)
                 } else {
                     0
                 };
-                let delay = if handshake {
-                    0
-                } else {
-                    u64::from(s.delay_steps)
-                };
-                let arrival = msg.step + delay + jitter;
+                let arrival = msg.step + u64::from(s.delay_steps) + jitter;
                 self.receivers[i].in_flight.push((arrival, j, msg.clone()));
             }
         }

@@ -281,7 +281,6 @@ impl Controller for PsoDmpc {
         // that are guesses (docs/paper-map.md, "Faults"): near one, the polish may not come
         // closer than the swarm's plan, and runs only where the robot keeps its formation.
         let late_polish = self.late_polish;
-
         let (previous, bounds) = (&mut self.previous, self.bounds);
         let (line_search_on, shifted, u_scratch) =
             (self.line_search, &self.shifted, &mut self.scratch);
