@@ -7,7 +7,7 @@ mod common;
 use common::load_scenario;
 use mwmr_dmpc::sim::fleet::{AgentInput, AgentReply, Fleet, MemoryFleet, RobotAgent};
 use mwmr_dmpc::sim::run::run_fleet;
-use mwmr_dmpc::{AgentMessage, ControllerKind, FailureKind, FailureSpec, SimError, run};
+use mwmr_dmpc::{AgentMessage, ControllerKind, FailureKind, FailureSpec, RunRecord, SimError, run};
 use mwmr_model::State;
 
 fn fail(robot: u32, time: f64, kind: FailureKind) -> FailureSpec {
@@ -70,15 +70,25 @@ fn a_stopped_robot_applies_no_torque_and_a_silent_one_sends_nothing() {
     assert_eq!(silent.summary.failures[0].kind, "silent");
 }
 
-#[test]
-fn noisy_sensing_is_seeded_and_moves_the_result() {
+/// PID's run of `s` with seed 1.
+fn pid_run(s: &mwmr_dmpc::Scenario) -> RunRecord {
+    run(s, ControllerKind::Pid, 1, &mut |_, _| true).expect("runs")
+}
+
+/// Example 1 cut to `duration`: its exact run, and the scenario with 1 cm and 5 mrad of noise.
+fn exact_then_noisy(duration: f64) -> (RunRecord, mwmr_dmpc::Scenario) {
     let mut s = load_scenario("example1");
-    s.duration = 1.0;
-    let exact = run(&s, ControllerKind::Pid, 1, &mut |_, _| true).expect("runs");
+    s.duration = duration;
+    let exact = pid_run(&s);
     s.sensing.position_noise = 0.01;
     s.sensing.heading_noise = 0.005;
-    let a = run(&s, ControllerKind::Pid, 1, &mut |_, _| true).expect("runs");
-    let b = run(&s, ControllerKind::Pid, 1, &mut |_, _| true).expect("runs");
+    (exact, s)
+}
+
+#[test]
+fn noisy_sensing_is_seeded_and_moves_the_result() {
+    let (exact, s) = exact_then_noisy(1.0);
+    let (a, b) = (pid_run(&s), pid_run(&s));
     assert_eq!(a.states, b.states, "the same seed, the same draws");
     assert_ne!(a.states, exact.states);
     // 1 cm of noise moves the tracking error by about that much, not more.
@@ -86,6 +96,36 @@ fn noisy_sensing_is_seeded_and_moves_the_result() {
     assert!(
         (ra.x - re.x).abs() < 0.02 && (ra.y - re.y).abs() < 0.02,
         "{ra:?} {re:?}"
+    );
+}
+
+/// Mean distance (m) between each robot's position in `a` and in `b`, over every sample.
+fn mean_position_gap(a: &RunRecord, b: &RunRecord) -> f64 {
+    let (mut sum, mut n) = (0.0, 0);
+    for (ra, rb) in a.states.iter().zip(&b.states) {
+        for (sa, sb) in ra.iter().zip(rb) {
+            sum += (sa.pose.xy() - sb.pose.xy()).norm();
+            n += 1;
+        }
+    }
+    sum / n as f64
+}
+
+#[test]
+fn the_pose_filter_brings_a_noisy_run_closer_to_the_exact_one() {
+    let (exact, mut s) = exact_then_noisy(3.0);
+    let raw = pid_run(&s);
+    s.sensing.pose_filter_time = 0.25;
+    let filtered = pid_run(&s);
+    let (gap_raw, gap_filtered) = (
+        mean_position_gap(&raw, &exact),
+        mean_position_gap(&filtered, &exact),
+    );
+    // The filter's estimate errs by 0.23 of the raw measurement (sim::faults), so the robots
+    // stray well under the raw run's distance from the exact trajectories (0.45 of it here).
+    assert!(
+        gap_filtered < 0.6 * gap_raw,
+        "filtered {gap_filtered} m, raw {gap_raw} m"
     );
 }
 
@@ -143,10 +183,18 @@ fn an_agent_that_stops_answering_is_named_and_the_run_goes_on() {
 fn fault_values_out_of_their_domain_name_the_field() {
     let base = load_scenario("example1");
     type Mutation = Box<dyn Fn(&mut mwmr_dmpc::Scenario)>;
-    let cases: [(&str, Mutation); 5] = [
+    let cases: [(&str, Mutation); 7] = [
         (
             "sensing.position_noise",
             Box::new(|s| s.sensing.position_noise = -0.1),
+        ),
+        (
+            "sensing.pose_filter_time",
+            Box::new(|s| s.sensing.pose_filter_time = -0.25),
+        ),
+        (
+            "sensing.pose_filter_time",
+            Box::new(|s| s.sensing.pose_filter_time = 1e9),
         ),
         (
             "sensing.heading_noise",

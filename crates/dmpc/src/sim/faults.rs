@@ -5,7 +5,8 @@
 //!   `position_noise` (m, each axis) and `heading_noise` (rad), drawn once per (robot, step) and
 //!   held over the period, so its on-board drive loop sees the same error as its planner. Wheel
 //!   speeds (encoders) are exact. A robot within `R_det` of another senses its position with that
-//!   robot's draw of the step (one error per robot and step).
+//!   robot's draw of the step (one error per robot and step). With `pose_filter_time` > 0 each
+//!   robot plans and drives from a [`PoseFilter`]'s estimate instead of the raw measurement.
 //! - **Failures**, from the first sample at or after `time`: `stop` turns the motors off (zero
 //!   torque) while the agent keeps planning and sending; `silent` stops the agent (no plan, no
 //!   message) while the drive holds the last feed-forward torque; `crash` is both. Robots that
@@ -16,6 +17,7 @@
 
 use crate::messages::RobotId;
 use crate::seed::{sensing_draw, splitmix64};
+use mwmr_model::{Pose, pose_error};
 use serde::{Deserialize, Serialize};
 
 /// Noise on each robot's measurement of its own pose; exact by default.
@@ -26,6 +28,9 @@ pub struct SensingSettings {
     pub position_noise: f64,
     /// Standard deviation of the heading error (rad).
     pub heading_noise: f64,
+    /// Time constant (s) of each robot's pose filter ([`PoseFilter`]); 0 takes each measurement
+    /// as it is.
+    pub pose_filter_time: f64,
 }
 
 impl SensingSettings {
@@ -46,6 +51,54 @@ impl SensingSettings {
             c * self.heading_noise,
         ]
     }
+}
+
+/// A robot's estimate of its own pose under noisy sensing (`sensing.pose_filter_time` > 0): a
+/// complementary filter that carries the last estimate forward by the wheel odometry's increment
+/// (exact, as the encoders are) and moves it the fraction `gain` of the way to each measurement.
+/// Its error tends to a deviation of `√(gain / (2 − gain))` times the measurement's.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct PoseFilter {
+    estimate: Option<Pose>,
+    gain: f64,
+}
+
+impl PoseFilter {
+    /// A filter of time constant `time` (s > 0) sampled every `t_s` s.
+    pub fn new(time: f64, t_s: f64) -> Self {
+        Self {
+            estimate: None,
+            gain: -(-t_s / time).exp_m1(),
+        }
+    }
+
+    /// The estimate after the odometry `increment` (the pose change in the previous pose's body
+    /// frame, [`odometry_increment`]) and the measurement `measured`; the first measurement is
+    /// taken as it is.
+    pub fn update(&mut self, increment: &Pose, measured: &Pose) -> Pose {
+        let estimate = match self.estimate {
+            None => *measured,
+            Some(last) => {
+                let (s, c) = last.z.sin_cos();
+                let predicted = Pose::new(
+                    last.x + c * increment.x - s * increment.y,
+                    last.y + s * increment.x + c * increment.y,
+                    last.z + increment.z,
+                );
+                let innovation = pose_error(measured, &predicted);
+                predicted + self.gain * innovation
+            }
+        };
+        self.estimate = Some(estimate);
+        estimate
+    }
+}
+
+/// The pose change from `from` to `to` in `from`'s body frame: what ideal wheel odometry reports.
+pub(crate) fn odometry_increment(from: &Pose, to: &Pose) -> Pose {
+    let (s, c) = from.z.sin_cos();
+    let (dx, dy) = (to.x - from.x, to.y - from.y);
+    Pose::new(c * dx + s * dy, -s * dx + c * dy, to.z - from.z)
 }
 
 /// Two independent standard normal draws from two 64-bit draws (Box–Muller).
@@ -151,6 +204,7 @@ mod tests {
         let s = SensingSettings {
             position_noise: 0.01,
             heading_noise: 0.005,
+            pose_filter_time: 0.0,
         };
         let n = 20_000;
         let mut sum = [0.0; 3];
@@ -183,5 +237,62 @@ mod tests {
         assert!(at(3).is_empty());
         assert_eq!(at(4), vec![(2, FailureKind::Crash)]);
         assert!(at(5).is_empty());
+    }
+
+    /// A robot turning at 1 rad/s while it drives at 0.5 m/s, its heading crossing ±π.
+    fn turning_pose(k: u64) -> Pose {
+        let t = k as f64 * 0.025;
+        Pose::new(
+            0.5 * t.cos(),
+            0.5 * t.sin(),
+            mwmr_model::wrap_angle(2.5 + t),
+        )
+    }
+
+    #[test]
+    fn the_pose_filter_follows_exact_measurements_exactly() {
+        let mut f = PoseFilter::new(0.25, 0.025);
+        for k in 0..400 {
+            let last = turning_pose(k.max(1) - 1);
+            let now = turning_pose(k);
+            let e = pose_error(&f.update(&odometry_increment(&last, &now), &now), &now);
+            assert!(e.norm() < 1e-12, "step {k}: {e:?}");
+        }
+    }
+
+    #[test]
+    fn the_pose_filter_cuts_the_noise_as_its_gain_says() {
+        let s = SensingSettings {
+            position_noise: 0.01,
+            heading_noise: 0.005,
+            pose_filter_time: 0.25,
+        };
+        let mut f = PoseFilter::new(s.pose_filter_time, 0.025);
+        // gain = 1 − e^(−0.1): the error's deviation is √(gain / (2 − gain)) = 0.2294 of the
+        // measurement's (an AR(1) process), with the heading's small effect on the increment.
+        let gain = 1.0 - (-0.1f64).exp();
+        let ratio = (gain / (2.0 - gain)).sqrt();
+        let (n, skip) = (40_000u64, 200);
+        let mut sq = [0.0; 3];
+        for k in 0..n {
+            let last = turning_pose(k.max(1) - 1);
+            let now = turning_pose(k);
+            let measured = now + Pose::from(s.error(3, k, 1));
+            let e = pose_error(&f.update(&odometry_increment(&last, &now), &measured), &now);
+            if k >= skip {
+                for a in 0..3 {
+                    sq[a] += e[a] * e[a];
+                }
+            }
+        }
+        for (a, sd) in [(0, 0.01), (1, 0.01), (2, 0.005)] {
+            let std = (sq[a] / (n - skip) as f64).sqrt();
+            // Correlated samples (about 20 steps each): a 5 % band is several standard errors.
+            assert!(
+                (std / (ratio * sd) - 1.0).abs() < 0.05,
+                "axis {a}: {std} against {}",
+                ratio * sd
+            );
+        }
     }
 }

@@ -28,7 +28,7 @@ use crate::neighbours::NeighbourGrid;
 use crate::seed::plant_seed;
 use crate::settings::ControllerKind;
 use crate::sim::error::SimError;
-use crate::sim::faults::{FailureEvent, FaultState, failures_at};
+use crate::sim::faults::{FailureEvent, FaultState, PoseFilter, failures_at, odometry_increment};
 use crate::sim::fleet::{AgentInput, AgentReply, Fleet, MemoryFleet, RobotAgent, SensedRobot};
 use crate::sim::metrics::{
     ControlStats, RmsAccumulator, Summary, TimingStats, consensus_error, consensus_stats,
@@ -161,9 +161,13 @@ struct Robot {
     drive: Compensator,
     fault: FaultState,
     state: State,
-    /// The robot's measurement of `state` this step, and its pose error (`[sensing]`).
+    /// The robot's measurement (or estimate) of `state` this step, and its pose error
+    /// (`[sensing]`).
     sample: State,
     noise: [f64; 3],
+    /// Its own pose filter (`sensing.pose_filter_time` > 0) and the true pose it last saw.
+    filter: Option<PoseFilter>,
+    last_pose: Pose,
     next: State,
     /// The senders it heard (indices), whose outboxes it reads: the perfect network.
     heard: Vec<usize>,
@@ -263,6 +267,9 @@ fn world_loop(
             state,
             sample: state,
             noise: [0.0; 3],
+            filter: (scenario.sensing.pose_filter_time > 0.0)
+                .then(|| PoseFilter::new(scenario.sensing.pose_filter_time, t_s)),
+            last_pose: state.pose,
             next: state,
             heard: Vec::new(),
             inbox: Vec::new(),
@@ -341,10 +348,17 @@ fn world_loop(
                 r.noise = scenario.sensing.error(seed, k as u64, i);
                 r.sample.pose += Vector3::from(r.noise);
             }
+            // The others sense the raw measurement; the robot itself may filter it.
             sampled[i] = SensedRobot {
                 id: r.id,
                 position: [r.sample.pose.x, r.sample.pose.y],
             };
+            if let Some(filter) = r.filter.as_mut().filter(|_| !scenario.sensing.is_exact()) {
+                let increment = odometry_increment(&r.last_pose, &r.state.pose);
+                r.sample.pose = filter.update(&increment, &r.sample.pose);
+                r.noise = (r.sample.pose - r.state.pose).into();
+            }
+            r.last_pose = r.state.pose;
         }
         for (i, kind) in failures_at(&scenario.failures, index_of, k, t_s) {
             let f = &mut robots[i].fault;

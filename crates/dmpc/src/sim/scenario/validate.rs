@@ -13,6 +13,8 @@ const MAX_EVALUATIONS: usize = 1_000_000;
 /// Largest sensing noise (standard deviations): far beyond any sensor, short of absurd.
 const MAX_POSITION_NOISE: f64 = 100.0;
 const MAX_HEADING_NOISE: f64 = 10.0;
+/// Longer than any run's memory would need (s).
+const MAX_POSE_FILTER_TIME: f64 = 100.0;
 use crate::messages::RobotId;
 use crate::obstacle::Obstacle;
 use crate::reference::{PathSegment, Reference};
@@ -459,6 +461,12 @@ impl Scenario {
         )?;
         non_negative("sensing.heading_noise", s.heading_noise)?;
         within("sensing.heading_noise", s.heading_noise, MAX_HEADING_NOISE)?;
+        non_negative("sensing.pose_filter_time", s.pose_filter_time)?;
+        within(
+            "sensing.pose_filter_time",
+            s.pose_filter_time,
+            MAX_POSE_FILTER_TIME,
+        )?;
         for (i, f) in self.failures.iter().enumerate() {
             if !self.robots.iter().any(|r| r.id == f.robot) {
                 return Err(ScenarioError::at_field(
