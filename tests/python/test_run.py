@@ -134,12 +134,17 @@ def test_a_crash_is_named_in_the_summary_and_the_robot_stops_pushing() -> None:
     s.duration = 5.0
     assert s.failures == [{"robot": 1, "time": 4.0, "kind": "crash"}]
     s.sensing.position_noise = 0.005
+    s.sensing.pose_filter_time = 0.25
     r = mwmr.run(s, controller="pid")
     assert r.summary["failures"] == [{"robot": 1, "step": 160, "time": 4.0, "kind": "crash"}]
     # Motors off from step 160: the leader's applied torque is zero, the others' is not.
     assert np.all(r.torques[160:, 0] == 0.0)
     assert np.any(r.torques[160:, 1:] != 0.0)
     assert r.summary["safety_violations"] == 0
+    with pytest.raises(ValueError, match=r"sensing\.pose_filter_time"):
+        s.sensing.pose_filter_time = -1.0
+        s.validate()
+    s.sensing.pose_filter_time = 0.25
     with pytest.raises(ValueError, match=r"failures\[0\]\.robot"):
         s.set("failures", [{"robot": 99, "time": 1.0, "kind": "stop"}])
         s.validate()
