@@ -17,7 +17,7 @@
 
 use crate::messages::RobotId;
 use crate::seed::{sensing_draw, splitmix64};
-use mwmr_model::{Pose, pose_error};
+use mwmr_model::{Pose, pose_error, rotation};
 use serde::{Deserialize, Serialize};
 
 /// Noise on each robot's measurement of its own pose; exact by default.
@@ -79,12 +79,7 @@ impl PoseFilter {
         let estimate = match self.estimate {
             None => *measured,
             Some(last) => {
-                let (s, c) = last.z.sin_cos();
-                let predicted = Pose::new(
-                    last.x + c * increment.x - s * increment.y,
-                    last.y + s * increment.x + c * increment.y,
-                    last.z + increment.z,
-                );
+                let predicted = last + rotation(last.z) * increment;
                 let innovation = pose_error(measured, &predicted);
                 predicted + self.gain * innovation
             }
@@ -96,9 +91,7 @@ impl PoseFilter {
 
 /// The pose change from `from` to `to` in `from`'s body frame: what ideal wheel odometry reports.
 pub(crate) fn odometry_increment(from: &Pose, to: &Pose) -> Pose {
-    let (s, c) = from.z.sin_cos();
-    let (dx, dy) = (to.x - from.x, to.y - from.y);
-    Pose::new(c * dx + s * dy, -s * dx + c * dy, to.z - from.z)
+    rotation(from.z).transpose() * (to - from)
 }
 
 /// Two independent standard normal draws from two 64-bit draws (Box–Muller).

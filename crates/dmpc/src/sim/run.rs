@@ -165,7 +165,8 @@ struct Robot {
     /// (`[sensing]`).
     sample: State,
     noise: [f64; 3],
-    /// Its own pose filter (`sensing.pose_filter_time` > 0) and the true pose it last saw.
+    /// Its own pose filter (`sensing.pose_filter_time` > 0 with noise) and the true pose it last
+    /// saw.
     filter: Option<PoseFilter>,
     last_pose: Pose,
     next: State,
@@ -267,7 +268,7 @@ fn world_loop(
             state,
             sample: state,
             noise: [0.0; 3],
-            filter: (scenario.sensing.pose_filter_time > 0.0)
+            filter: (scenario.sensing.pose_filter_time > 0.0 && !scenario.sensing.is_exact())
                 .then(|| PoseFilter::new(scenario.sensing.pose_filter_time, t_s)),
             last_pose: state.pose,
             next: state,
@@ -353,7 +354,7 @@ fn world_loop(
                 id: r.id,
                 position: [r.sample.pose.x, r.sample.pose.y],
             };
-            if let Some(filter) = r.filter.as_mut().filter(|_| !scenario.sensing.is_exact()) {
+            if let Some(filter) = r.filter.as_mut() {
                 let increment = odometry_increment(&r.last_pose, &r.state.pose);
                 r.sample.pose = filter.update(&increment, &r.sample.pose);
                 r.noise = (r.sample.pose - r.state.pose).into();
