@@ -18,7 +18,7 @@
 
 use crate::compensator::DriveCommand;
 use crate::controller::{Controller, Observation, Plan, SolveStats};
-use crate::messages::{AgentMessage, RobotId, best_reference};
+use crate::messages::{AgentMessage, RobotId, SENSED_HOPS, best_reference};
 
 use mwmr_model::{Integrator, RobotModel, State, Torque};
 use std::time::Instant;
@@ -138,7 +138,7 @@ impl Agent {
     }
 
     /// The reference estimate for the next message: the leader's own samples, or the estimate
-    /// of the neighbour fewest hops from the leader, one step on.
+    /// of the neighbour fewest hops from the leader, one step on (never one made from sensing).
     fn estimate_reference(&mut self, obs: &Observation<'_>) {
         let ts = self.model.params().sample_time;
         self.reference_estimate.clear();
@@ -148,7 +148,7 @@ impl Agent {
                 self.reference_estimate.push([p.x, p.y, p.z]);
             }
             self.hops = 0;
-        } else if let Some(m) = best_reference(obs.inbox) {
+        } else if let Some(m) = best_reference(obs.inbox).filter(|m| m.hops != SENSED_HOPS) {
             for s in 0..=self.horizon {
                 self.reference_estimate
                     .extend(m.reference_at(obs.step, s + 1));

@@ -192,6 +192,10 @@ impl AgentMessage {
     }
 }
 
+/// The `hops` of a reference estimate a receiver made from sensing, not from the leader's
+/// samples: any relayed estimate is preferred to it, and it is never forwarded.
+pub const SENSED_HOPS: u32 = u32::MAX;
+
 /// The message of `inbox` whose reference estimate is fewest hops from the leader (the first
 /// such in inbox order), if any carries one.
 pub fn best_reference<'a>(inbox: &[&'a AgentMessage]) -> Option<&'a AgentMessage> {

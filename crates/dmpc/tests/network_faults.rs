@@ -1,5 +1,6 @@
 //! Lost and late messages (`[network]`): with 20 % loss and three steps of delay, Example 1 keeps
-//! its safe distances and tracks within 1.5× of the fault-free run; the radio's counts add up.
+//! its safe distances and tracks within 1.5× of the fault-free run, as does a long chain that learns
+//! the formation's motion by sensing; the radio's counts add up.
 
 mod common;
 
@@ -34,6 +35,31 @@ fn example_1_with_lost_and_late_messages_keeps_its_distances() {
     assert!(
         a.x <= 1.5 * b.x && a.y <= 1.5 * b.y,
         "RMS {a:?} against {b:?}"
+    );
+}
+
+#[test]
+fn a_long_chain_learns_the_formations_motion_by_sensing_before_the_relay_reaches_it() {
+    // 15 followers in a row from the leader, 2 m apart: the relay reaches the far end in about
+    // 8 hops of `delay_steps` + 1 = 4 steps, while the formation moves off at 0.5 m/s.
+    let mut s = load_scenario("family/line-16-2m-line");
+    s.duration = 2.0;
+    let clean = run(&s, ControllerKind::Pso, 1, &mut |_, _| true).expect("runs");
+    s.network.loss_probability = 0.2;
+    s.network.delay_steps = 3;
+    let ratio = |s: &mwmr_dmpc::Scenario| {
+        let faulty = run(s, ControllerKind::Pso, 1, &mut |_, _| true).expect("runs");
+        assert_eq!(faulty.summary.safety_violations, 0);
+        let (a, b) = (faulty.summary.rms, clean.summary.rms);
+        (a.x / b.x).max(a.y / b.y)
+    };
+    let sensing = ratio(&s);
+    s.dmpc.sensed_reference = false;
+    let relay_only = ratio(&s);
+    assert!(sensing < 1.5, "RMS {sensing}× fault-free");
+    assert!(
+        relay_only > 1.5 * sensing,
+        "{relay_only}× without it, {sensing}× with"
     );
 }
 

@@ -11,7 +11,7 @@
 use crate::agent::Agent;
 use crate::compensator::DriveCommand;
 use crate::controller::{Controller, Observation, SolveStatus};
-use crate::messages::{AgentMessage, RobotId, refill_inbox, refill_one};
+use crate::messages::{AgentMessage, RobotId, SENSED_HOPS, refill_inbox, refill_one};
 use crate::obstacle::Obstacle;
 use crate::settings::ControllerKind;
 use crate::sim::error::SimError;
@@ -93,6 +93,10 @@ pub struct RobotAgent {
     reanchor: bool,
     reanchor_velocity: bool,
     reanchored: Vec<AgentMessage>,
+    /// Whether a follower without a relayed reference takes one from sensing while its messages
+    /// are late, and the indices of the leaders, whose slots it is taken towards.
+    sensed_reference: bool,
+    leaders: Vec<usize>,
     /// Whether the controller also avoids late plans as sent, and those copies (collisions only).
     as_sent: bool,
     as_sent_copies: Vec<AgentMessage>,
@@ -141,6 +145,12 @@ impl RobotAgent {
             reanchor: scenario.dmpc.reanchor_stale_plans,
             reanchor_velocity: scenario.dmpc.reanchor_velocity,
             reanchored: Vec::new(),
+            sensed_reference: scenario.dmpc.sensed_reference
+                && scenario.dmpc.reference_relay_gain > 0.0
+                && !spec.leader,
+            leaders: (scenario.robots.iter().enumerate())
+                .filter_map(|(i, r)| r.leader.then_some(i))
+                .collect(),
             as_sent,
             as_sent_copies: Vec::new(),
             last_sensed: Vec::new(),
@@ -206,6 +216,75 @@ impl RobotAgent {
         }
     }
 
+    /// With late messages none of which carries a relayed reference (the relay has not reached
+    /// this follower yet, or its neighbours timed out): the reference from sensing, on the copy
+    /// of the neighbour nearest the leader's slot, marked [`SENSED_HOPS`]. It is the mean of the
+    /// neighbours' sensed slots `p_j − h_j`, moving at the mean sensed velocity of those nearer
+    /// the leader's slot than this robot's: motion spreads from the leader by sensing, one step
+    /// per hop, where the relay takes the network's delay per hop.
+    fn estimate_sensed_reference(
+        &mut self,
+        scenario: &Scenario,
+        input: &AgentInput<'_>,
+        offset: [f64; 2],
+        time: f64,
+    ) {
+        if self.reanchored.iter().any(|m| !m.reference.is_empty()) {
+            return;
+        }
+        let formation = &scenario.formation;
+        let to_leader = |h: [f64; 2]| {
+            (self.leaders.iter())
+                .filter_map(|&l| formation.offset_at(l, time))
+                .map(|l| (h[0] - l[0]).hypot(h[1] - l[1]))
+                .fold(f64::INFINITY, f64::min)
+        };
+        let own = to_leader(offset);
+        let (mut slot, mut velocity) = ([0.0; 2], [0.0; 2]);
+        let (mut slots, mut nearer) = (0.0, 0.0);
+        let mut carrier: Option<(f64, usize)> = None;
+        for (j, m) in self.reanchored.iter().enumerate() {
+            let Some(s) = input.sensed.iter().find(|s| s.id == m.sender) else {
+                continue;
+            };
+            slot[0] += s.position[0] - m.offset[0];
+            slot[1] += s.position[1] - m.offset[1];
+            slots += 1.0;
+            let d = to_leader(m.offset);
+            if d < own {
+                let v = velocity_of(&self.velocities, m.sender).unwrap_or([0.0; 2]);
+                velocity[0] += v[0];
+                velocity[1] += v[1];
+                nearer += 1.0;
+                if carrier.is_none_or(|(best, _)| d < best) {
+                    carrier = Some((d, j));
+                }
+            }
+        }
+        let Some((_, j)) = carrier else {
+            return;
+        };
+        let (slot, velocity) = (
+            [slot[0] / slots, slot[1] / slots],
+            [velocity[0] / nearer, velocity[1] / nearer],
+        );
+        let m = &mut self.reanchored[j];
+        let now = input.step;
+        let heading = m.state_at(now, 0).map_or(input.state.pose.z, |x| x[2]);
+        let dt = self.sample_time;
+        let len = m.states.len();
+        m.reference.clear();
+        m.reference.extend((0..len).map(|i| {
+            let t = ((m.step + i as u64) as f64 - now as f64) * dt;
+            [
+                slot[0] + velocity[0] * t,
+                slot[1] + velocity[1] * t,
+                heading,
+            ]
+        }));
+        m.hops = SENSED_HOPS;
+    }
+
     /// Solves step `input.step` and builds the next message.
     pub fn answer(&mut self, scenario: &Scenario, input: &AgentInput<'_>) -> AgentReply {
         let time = input.step as f64 * self.sample_time;
@@ -255,6 +334,9 @@ impl RobotAgent {
                 }
             }
             self.as_sent_copies.truncate(copies);
+            if self.sensed_reference {
+                self.estimate_sensed_reference(scenario, input, offset, time);
+            }
             reanchored = self.reanchored.iter().chain(&self.as_sent_copies).collect();
             inbox = &reanchored;
         }
@@ -360,14 +442,111 @@ mod tests {
     use super::*;
     use crate::sim::run::build_controller;
     use crate::{ControllerKind, Scenario};
+    use approx::assert_relative_eq;
+
+    fn example1() -> Scenario {
+        let text = include_str!("../../../../scenarios/example1.toml");
+        Scenario::from_toml_str(text, "example1.toml").expect("valid")
+    }
+
+    fn agent_of(s: &Scenario, index: usize) -> RobotAgent {
+        let model = RobotModel::new(s.robot.clone()).expect("valid");
+        let c = build_controller(ControllerKind::Pid, s, 1, model, 1).expect("valid");
+        RobotAgent::new(s, index, c).expect("valid")
+    }
 
     fn agent(velocity_time: f64) -> RobotAgent {
-        let text = include_str!("../../../../scenarios/example1.toml");
-        let mut s = Scenario::from_toml_str(text, "example1.toml").expect("valid");
+        let mut s = example1();
         s.dmpc.sensed_velocity_time = velocity_time;
-        let model = RobotModel::new(s.robot.clone()).expect("valid");
-        let c = build_controller(ControllerKind::Pid, &s, 1, model, 1).expect("valid");
-        RobotAgent::new(&s, 0, c).expect("valid")
+        agent_of(&s, 0)
+    }
+
+    #[test]
+    fn before_the_relay_a_follower_takes_the_reference_from_the_robots_it_senses() {
+        // Robot 2 (slot (−0.5, 0.5)) at step 3 holds the k = 0 announcements of robots 1, 3
+        // and 4. Robot 1's slot is the leader's; robot 3's is as far from it as robot 2's, and
+        // robot 4's farther. Sensed at steps 2 and 3, robot 1 moves at (1, 0.5) m/s, robot 4
+        // at (−2, 0), robot 3 not at all.
+        let s = example1();
+        let dt = mwmr_model::RobotParams::default().sample_time;
+        let states: Vec<State> = (s.robots.iter())
+            .map(|r| {
+                State::from_array([r.position[0], r.position[1], r.heading, 0.0, 0.0, 0.0, 0.0])
+            })
+            .collect();
+        let announced: Vec<AgentMessage> = [0, 2, 3]
+            .map(|i| agent_of(&s, i).announce(&s, &states[i]))
+            .into();
+        let velocity = [[1.0, 0.5], [0.0, 0.0], [-2.0, 0.0]];
+        let sensed_at = |k: f64| -> Vec<SensedRobot> {
+            [0, 2, 3]
+                .iter()
+                .zip(velocity)
+                .map(|(&i, v)| SensedRobot {
+                    id: s.robots[i].id,
+                    position: [
+                        s.robots[i].position[0] + v[0] * k * dt,
+                        s.robots[i].position[1] + v[1] * k * dt,
+                    ],
+                })
+                .collect()
+        };
+        let (before, now) = (sensed_at(2.0), sensed_at(3.0));
+        let reply_with = |messages: &[AgentMessage], on: bool| {
+            let mut s = s.clone();
+            s.dmpc.sensed_reference = on;
+            let mut a = agent_of(&s, 1);
+            a.last_sensed = before.clone();
+            a.last_step = Some(2);
+            let inbox: Vec<&AgentMessage> = messages.iter().collect();
+            let input = AgentInput {
+                step: 3,
+                state: &states[1],
+                inbox: &inbox,
+                sensed: &now,
+            };
+            let reply = a.answer(&s, &input);
+            (a, reply)
+        };
+
+        let (a, reply) = reply_with(&announced, true);
+        let carrier = (a.reanchored.iter())
+            .find(|m| m.hops == SENSED_HOPS)
+            .expect("an estimate from sensing");
+        assert_eq!(
+            carrier.sender, 1,
+            "on the copy of the neighbour nearest the leader's slot"
+        );
+        let others = a.reanchored.iter().filter(|m| m.sender != 1);
+        assert!(others.into_iter().all(|m| m.reference.is_empty()));
+        // Now: the mean of the sensed slots p_j − h_j.
+        let mut slot = [0.0; 2];
+        for (p, m) in now.iter().zip(&announced) {
+            slot[0] += (p.position[0] - m.offset[0]) / 3.0;
+            slot[1] += (p.position[1] - m.offset[1]) / 3.0;
+        }
+        let r = carrier.reference_at_step(3).expect("covers now");
+        assert_relative_eq!(r[0], slot[0], epsilon = 1e-12);
+        assert_relative_eq!(r[1], slot[1], epsilon = 1e-12);
+        // Moving at robot 1's velocity only: robot 3 is no nearer the leader, robot 4 farther.
+        let later = carrier.reference_at_step(8).expect("covers step 8");
+        assert_relative_eq!((later[0] - r[0]) / (5.0 * dt), 1.0, epsilon = 1e-9);
+        assert_relative_eq!((later[1] - r[1]) / (5.0 * dt), 0.5, epsilon = 1e-9);
+        // It is never forwarded: this robot has no reference to relay.
+        assert!(reply.message.reference.is_empty());
+
+        // A relayed estimate in any message it holds: none from sensing, and that one relayed.
+        let mut relayed = announced.clone();
+        relayed[1].reference = vec![[0.0, 0.0, 0.0]; relayed[1].states.len()];
+        relayed[1].hops = 2;
+        let (a, reply) = reply_with(&relayed, true);
+        assert!(a.reanchored.iter().all(|m| m.hops != SENSED_HOPS));
+        assert_eq!(reply.message.hops, 3);
+        assert!(!reply.message.reference.is_empty());
+
+        // Turned off: none.
+        let (a, _) = reply_with(&announced, false);
+        assert!(a.reanchored.iter().all(|m| m.reference.is_empty()));
     }
 
     #[test]
