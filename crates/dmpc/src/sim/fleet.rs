@@ -94,9 +94,9 @@ pub struct RobotAgent {
     reanchor_velocity: bool,
     reanchored: Vec<AgentMessage>,
     /// Whether a follower without a relayed reference takes one from sensing while its messages
-    /// are late, and the indices of the leaders, whose slots it is taken towards.
+    /// are late, and the leaders' indices and ids (the estimate is taken towards their slots).
     sensed_reference: bool,
-    leaders: Vec<usize>,
+    leaders: Vec<(usize, RobotId)>,
     /// Whether the controller also avoids late plans as sent, and those copies (collisions only).
     as_sent: bool,
     as_sent_copies: Vec<AgentMessage>,
@@ -149,7 +149,7 @@ impl RobotAgent {
                 && scenario.dmpc.reference_relay_gain > 0.0
                 && !spec.leader,
             leaders: (scenario.robots.iter().enumerate())
-                .filter_map(|(i, r)| r.leader.then_some(i))
+                .filter_map(|(i, r)| r.leader.then_some((i, r.id)))
                 .collect(),
             as_sent,
             as_sent_copies: Vec::new(),
@@ -217,11 +217,12 @@ impl RobotAgent {
     }
 
     /// With late messages none of which carries a relayed reference (the relay has not reached
-    /// this follower yet, or its neighbours timed out): the reference from sensing, on the copy
-    /// of the neighbour nearest the leader's slot, marked [`SENSED_HOPS`]. It is the mean of the
-    /// neighbours' sensed slots `p_j − h_j`, moving at the mean sensed velocity of those nearer
-    /// the leader's slot than this robot's: motion spreads from the leader by sensing, one step
-    /// per hop, where the relay takes the network's delay per hop.
+    /// this follower yet, or its neighbours timed out) and none from a leader (whose relay is
+    /// next): the reference from sensing, on the copy of the neighbour nearest the leader's slot,
+    /// marked [`SENSED_HOPS`]. It is the mean of the neighbours' sensed slots `p_j − h_j`, moving
+    /// at the mean sensed velocity of those nearer the leader's slot than this robot's: motion
+    /// spreads from the leader by sensing, one step per hop, where the relay takes the network's
+    /// delay per hop.
     fn estimate_sensed_reference(
         &mut self,
         scenario: &Scenario,
@@ -229,13 +230,14 @@ impl RobotAgent {
         offset: [f64; 2],
         time: f64,
     ) {
-        if self.reanchored.iter().any(|m| !m.reference.is_empty()) {
+        let from_leader = |m: &AgentMessage| self.leaders.iter().any(|&(_, id)| id == m.sender);
+        if (self.reanchored.iter()).any(|m| !m.reference.is_empty() || from_leader(m)) {
             return;
         }
         let formation = &scenario.formation;
         let to_leader = |h: [f64; 2]| {
             (self.leaders.iter())
-                .filter_map(|&l| formation.offset_at(l, time))
+                .filter_map(|&(l, _)| formation.offset_at(l, time))
                 .map(|l| (h[0] - l[0]).hypot(h[1] - l[1]))
                 .fold(f64::INFINITY, f64::min)
         };
@@ -463,26 +465,26 @@ mod tests {
 
     #[test]
     fn before_the_relay_a_follower_takes_the_reference_from_the_robots_it_senses() {
-        // Robot 2 (slot (−0.5, 0.5)) at step 3 holds the k = 0 announcements of robots 1, 3
-        // and 4. Robot 1's slot is the leader's; robot 3's is as far from it as robot 2's, and
-        // robot 4's farther. Sensed at steps 2 and 3, robot 1 moves at (1, 0.5) m/s, robot 4
-        // at (−2, 0), robot 3 not at all.
-        let s = example1();
+        // Robot 4 (slot (−0.5, −0.5), √2 from the leader's (0.5, 0.5)) at step 3 holds the
+        // k = 0 announcements of robots 2 (slot (−0.5, 0.5), 1 m from the leader's) and 3 (moved
+        // to (−1.5, −0.5), farther). Sensed at steps 2 and 3, robot 2 moves at (1, 0.5) m/s and
+        // robot 3 at (−2, 0); the leader stands.
+        let mut s = example1();
+        s.formation.offsets[2] = [-1.5, -0.5];
         let dt = mwmr_model::RobotParams::default().sample_time;
         let states: Vec<State> = (s.robots.iter())
             .map(|r| {
                 State::from_array([r.position[0], r.position[1], r.heading, 0.0, 0.0, 0.0, 0.0])
             })
             .collect();
-        let announced: Vec<AgentMessage> = [0, 2, 3]
+        let announced: Vec<AgentMessage> = [0, 1, 2]
             .map(|i| agent_of(&s, i).announce(&s, &states[i]))
             .into();
-        let velocity = [[1.0, 0.5], [0.0, 0.0], [-2.0, 0.0]];
+        let velocity = [[0.0, 0.0], [1.0, 0.5], [-2.0, 0.0]];
         let sensed_at = |k: f64| -> Vec<SensedRobot> {
-            [0, 2, 3]
-                .iter()
+            (0..3)
                 .zip(velocity)
-                .map(|(&i, v)| SensedRobot {
+                .map(|(i, v)| SensedRobot {
                     id: s.robots[i].id,
                     position: [
                         s.robots[i].position[0] + v[0] * k * dt,
@@ -495,40 +497,41 @@ mod tests {
         let reply_with = |messages: &[AgentMessage], on: bool| {
             let mut s = s.clone();
             s.dmpc.sensed_reference = on;
-            let mut a = agent_of(&s, 1);
+            let mut a = agent_of(&s, 3);
             a.last_sensed = before.clone();
             a.last_step = Some(2);
             let inbox: Vec<&AgentMessage> = messages.iter().collect();
             let input = AgentInput {
                 step: 3,
-                state: &states[1],
+                state: &states[3],
                 inbox: &inbox,
                 sensed: &now,
             };
             let reply = a.answer(&s, &input);
             (a, reply)
         };
+        let followers = &announced[1..];
 
-        let (a, reply) = reply_with(&announced, true);
+        let (a, reply) = reply_with(followers, true);
         let carrier = (a.reanchored.iter())
             .find(|m| m.hops == SENSED_HOPS)
             .expect("an estimate from sensing");
         assert_eq!(
-            carrier.sender, 1,
+            carrier.sender, 2,
             "on the copy of the neighbour nearest the leader's slot"
         );
-        let others = a.reanchored.iter().filter(|m| m.sender != 1);
+        let others = a.reanchored.iter().filter(|m| m.sender != 2);
         assert!(others.into_iter().all(|m| m.reference.is_empty()));
         // Now: the mean of the sensed slots p_j − h_j.
         let mut slot = [0.0; 2];
-        for (p, m) in now.iter().zip(&announced) {
-            slot[0] += (p.position[0] - m.offset[0]) / 3.0;
-            slot[1] += (p.position[1] - m.offset[1]) / 3.0;
+        for (p, m) in now[1..].iter().zip(followers) {
+            slot[0] += (p.position[0] - m.offset[0]) / 2.0;
+            slot[1] += (p.position[1] - m.offset[1]) / 2.0;
         }
         let r = carrier.reference_at_step(3).expect("covers now");
         assert_relative_eq!(r[0], slot[0], epsilon = 1e-12);
         assert_relative_eq!(r[1], slot[1], epsilon = 1e-12);
-        // Moving at robot 1's velocity only: robot 3 is no nearer the leader, robot 4 farther.
+        // Moving at robot 2's velocity only: robot 3's slot is farther from the leader's.
         let later = carrier.reference_at_step(8).expect("covers step 8");
         assert_relative_eq!((later[0] - r[0]) / (5.0 * dt), 1.0, epsilon = 1e-9);
         assert_relative_eq!((later[1] - r[1]) / (5.0 * dt), 0.5, epsilon = 1e-9);
@@ -536,7 +539,7 @@ mod tests {
         assert!(reply.message.reference.is_empty());
 
         // A relayed estimate in any message it holds: none from sensing, and that one relayed.
-        let mut relayed = announced.clone();
+        let mut relayed = followers.to_vec();
         relayed[1].reference = vec![[0.0, 0.0, 0.0]; relayed[1].states.len()];
         relayed[1].hops = 2;
         let (a, reply) = reply_with(&relayed, true);
@@ -544,9 +547,11 @@ mod tests {
         assert_eq!(reply.message.hops, 3);
         assert!(!reply.message.reference.is_empty());
 
-        // Turned off: none.
-        let (a, _) = reply_with(&announced, false);
-        assert!(a.reanchored.iter().all(|m| m.reference.is_empty()));
+        // Holding the leader's message (its relay is next), or turned off: none.
+        for (messages, on) in [(&announced[..], true), (followers, false)] {
+            let (a, _) = reply_with(messages, on);
+            assert!(a.reanchored.iter().all(|m| m.reference.is_empty()));
+        }
     }
 
     #[test]
