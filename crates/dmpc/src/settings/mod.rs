@@ -182,10 +182,11 @@ pub struct DmpcSettings {
     /// takes it as measured. With `[sensing]` noise σ the raw estimate carries about
     /// `√2 σ / t_s` of noise (docs/paper-map.md, "Faults"). Finite, ≥ 0, ≤ 10.
     pub sensed_velocity_time: f64,
-    /// Network faults only: a follower whose messages are late and carry no relayed reference
-    /// yet takes the reference from sensing: its neighbours' sensed slots `p_j − h_j` on average,
-    /// moving at the mean sensed velocity of those nearer the leader's slot (default true;
-    /// docs/paper-map.md, "Faults"). Only with `reference_relay_gain` > 0.
+    /// Network faults only: a follower whose messages are late, carry no relayed reference yet
+    /// and include none from a leader takes the reference from sensing: its neighbours' sensed
+    /// slots `p_j − h_j` on average, moving at the mean sensed velocity of those nearer the
+    /// leader's slot (default true; docs/paper-map.md, "Faults"). Only with
+    /// `reference_relay_gain` > 0.
     pub sensed_reference: bool,
 }
 
